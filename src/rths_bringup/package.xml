@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>rths_bringup</name>
+  <version>0.1.0</version>
+  <description>Bring-up and tools of the RTHS bench: the rths command, the in-process engine, launcher, recorder, analysis, figures, replay.</description>
+  <maintainer email="maintainers@rths-bench.org">RTHS bench maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>rths_common</exec_depend>
+  <exec_depend>rths_num</exec_depend>
+  <exec_depend>rths_transfer</exec_depend>
+  <exec_depend>rths_exp</exec_depend>
+  <exec_depend>rths_npc</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

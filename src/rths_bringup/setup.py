@@ -1,0 +1,33 @@
+"""ament_python build script of rths_bringup."""
+
+from glob import glob
+
+from setuptools import setup
+
+PACKAGE = 'rths_bringup'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=[PACKAGE],
+    package_data={PACKAGE: ['py.typed']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/config', sorted(glob('config/*.yaml'))),
+        ('share/' + PACKAGE + '/config/scenarios', sorted(glob('config/scenarios/*.yaml'))),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='RTHS bench maintainers',
+    maintainer_email='maintainers@rths-bench.org',
+    description='Bring-up and tools of the RTHS bench: the rths command, the in-process engine, launcher, recorder, analysis, figures, replay.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'rths = rths_bringup.cli:main',
+            'recorder_node = rths_bringup.recorder:main',
+            'replay_node = rths_bringup.replay:main',
+        ],
+    },
+)

@@ -1,0 +1,159 @@
+"""CDR (XCDR1, as rmw_fastrtps writes it) of the few message types the bench uses.
+
+Every type here is a std_msgs/Header followed by float64 fields (PoseStamped,
+WrenchStamped, Vector3Stamped), or rosgraph_msgs/Clock. Encoding them with
+`struct`, and whole runs at once with numpy, is far cheaper than rclpy's Python
+message conversion; the tests check the bytes against rclpy's and rosbags'
+serialisers. Decoding accepts any frame_id and either byte order, so bags
+written by other tools read too.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import numpy.typing as npt
+
+NS_PER_S = 1_000_000_000
+_LITTLE = b'\x00\x01\x00\x00'
+_BIG = b'\x00\x00\x00\x00'
+_HEADER = 4  # encapsulation; CDR alignment counts from the byte after it
+
+DOUBLES = {
+    'geometry_msgs/msg/PoseStamped': 7,
+    'geometry_msgs/msg/WrenchStamped': 6,
+    'geometry_msgs/msg/Vector3Stamped': 3,
+}
+CLOCK = 'rosgraph_msgs/msg/Clock'
+
+
+class CdrError(ValueError):
+    """Bytes that are not the expected message."""
+
+
+def split_stamp(stamp_ns: int) -> tuple[int, int]:
+    """builtin_interfaces/Time (sec, nanosec) of integer nanoseconds."""
+    return stamp_ns // NS_PER_S, stamp_ns % NS_PER_S
+
+
+@dataclass(frozen=True)
+class StampedLayout:
+    """Header(stamp, frame_id) + ``n_doubles`` float64, for one fixed frame_id."""
+
+    frame_id: str
+    n_doubles: int
+
+    @cached_property
+    def _fid(self) -> bytes:
+        return self.frame_id.encode() + b'\x00'
+
+    @cached_property
+    def values_offset(self) -> int:
+        """Byte offset of the first double in the serialised message."""
+        end = 12 + len(self._fid)  # sec, nanosec, string length, characters
+        return _HEADER + end + (-end) % 8
+
+    @cached_property
+    def size(self) -> int:
+        """Bytes per message."""
+        return self.values_offset + 8 * self.n_doubles
+
+    @cached_property
+    def _struct(self) -> struct.Struct:
+        pad = self.values_offset - _HEADER - 12 - len(self._fid)
+        return struct.Struct(f'<4siII{len(self._fid)}s{pad}x{self.n_doubles}d')
+
+    @cached_property
+    def dtype(self) -> np.dtype[np.void]:
+        """Numpy record of one message, for whole runs at once."""
+        return np.dtype({
+            'names': ['encapsulation', 'sec', 'nanosec', 'length', 'frame_id', 'values'],
+            'formats': ['V4', '<i4', '<u4', '<u4', f'S{len(self._fid)}', ('<f8', (self.n_doubles,))],
+            'offsets': [0, _HEADER, _HEADER + 4, _HEADER + 8, _HEADER + 12, self.values_offset],
+            'itemsize': self.size,
+        })
+
+    def encode(self, stamp_ns: int, values: Sequence[float]) -> bytes:
+        """One serialised message."""
+        sec, nanosec = split_stamp(stamp_ns)
+        return self._struct.pack(_LITTLE, sec, nanosec, len(self._fid), self._fid, *values)
+
+    def encode_many(self, stamps_ns: npt.NDArray[np.int64], values: npt.NDArray[np.float64]) -> bytes:
+        """Messages for every row, concatenated; message i is bytes [i·size, (i+1)·size)."""
+        records = np.zeros(len(stamps_ns), dtype=self.dtype)
+        records['encapsulation'] = np.frombuffer(_LITTLE, dtype='V4')[0]
+        records['sec'] = stamps_ns // NS_PER_S
+        records['nanosec'] = stamps_ns % NS_PER_S
+        records['length'] = len(self._fid)
+        records['frame_id'] = self._fid
+        records['values'] = values
+        return records.tobytes()
+
+
+def decode_stamped(data: bytes | memoryview, n_doubles: int) -> tuple[int, str, tuple[float, ...]]:
+    """(stamp in ns, frame_id, doubles) of a Header + n float64 message, any frame_id, either byte order."""
+    if len(data) < _HEADER + 12:
+        raise CdrError(f'{len(data)} bytes is too short for a stamped message')
+    order = _byte_order(data)
+    sec, nanosec, length = struct.unpack_from(order + 'iII', data, _HEADER)
+    end = 12 + length
+    start = _HEADER + end + (-end) % 8
+    if length == 0 or start + 8 * n_doubles > len(data):
+        raise CdrError(f'{len(data)} bytes cannot hold a frame_id of {length} bytes and {n_doubles} doubles')
+    frame_id = bytes(data[_HEADER + 12:_HEADER + 12 + length - 1]).decode(errors='replace')
+    values = struct.unpack_from(f'{order}{n_doubles}d', data, start)
+    return sec * NS_PER_S + nanosec, frame_id, values
+
+
+def stamp_of(data: bytes | memoryview) -> int:
+    """The header stamp (ns) of a serialised stamped message, or the time of a Clock."""
+    sec, nanosec = struct.unpack_from(_byte_order(data) + 'iI', data, _HEADER)
+    return int(sec) * NS_PER_S + int(nanosec)
+
+
+def _byte_order(data: bytes | memoryview) -> str:
+    kind = bytes(data[:4])
+    if kind == _LITTLE:
+        return '<'
+    if kind == _BIG:
+        return '>'
+    raise CdrError(f'unsupported CDR encapsulation {kind.hex()} (expected plain CDR)')
+
+
+_CLOCK = struct.Struct('<4siI')
+
+
+def encode_clock(stamp_ns: int) -> bytes:
+    """A serialised rosgraph_msgs/Clock."""
+    return _CLOCK.pack(_LITTLE, *split_stamp(stamp_ns))
+
+
+def encode_clocks(stamps_ns: npt.NDArray[np.int64]) -> bytes:
+    """Clock messages for every stamp, concatenated, 12 bytes each."""
+    records = np.zeros(len(stamps_ns), dtype=np.dtype([('e', 'V4'), ('sec', '<i4'), ('nanosec', '<u4')]))
+    records['e'] = np.frombuffer(_LITTLE, dtype='V4')[0]
+    records['sec'] = stamps_ns // NS_PER_S
+    records['nanosec'] = stamps_ns % NS_PER_S
+    return records.tobytes()
+
+
+def decode_many(raws: Sequence[bytes | memoryview], n_doubles: int) -> tuple[
+        npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """Stamps (ns) and an (n, n_doubles) array of many messages; fast when they share one layout."""
+    if not raws:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, n_doubles))
+    first = bytes(raws[0])
+    _, frame_id, _ = decode_stamped(first, n_doubles)
+    layout = StampedLayout(frame_id, n_doubles)
+    if first[:4] == _LITTLE and all(len(r) == layout.size for r in raws):
+        records = np.frombuffer(b''.join(raws), dtype=layout.dtype)
+        if (records['length'] == len(frame_id) + 1).all():
+            stamps = records['sec'].astype(np.int64) * NS_PER_S + records['nanosec']
+            return stamps, records['values'].astype(np.float64)
+    decoded = [decode_stamped(r, n_doubles) for r in raws]
+    return (np.array([d[0] for d in decoded], dtype=np.int64),
+            np.array([d[2] for d in decoded], dtype=np.float64).reshape(-1, n_doubles))

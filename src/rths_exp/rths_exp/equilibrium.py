@@ -1,0 +1,55 @@
+"""The beam's initial state: its exact static equilibrium hanging from the interface (MODEL.md §3, §6)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import fsolve
+
+from rths_common.params import ExpParams
+from rths_common.planar import Pose2
+from rths_exp.beam import Beam
+from rths_exp.couplings import Couplings
+
+_AT_REST: Pose2 = (0.0, 0.0, 0.0)
+
+
+class EquilibriumError(RuntimeError):
+    """No static equilibrium found, or one that touches the ground."""
+
+
+def static_equilibrium(q_actual: Pose2, p: ExpParams, g: float) -> Pose2:
+    """(x_E, y_E, φ_E) where the beam at rest, hanging from the interface at q'_IP, has zero acceleration.
+
+    The study's Table 5.1 gives a first-order estimate of it; this is the root of the
+    same equations the simulation integrates, so the run starts truly at rest.
+    """
+    beam, couplings = Beam(p, g, (0.0, 0.0, 0.0)), Couplings(p)
+    inertia = np.array([p.m, p.m, p.m * p.l * p.l / 12.0], dtype=np.float64)
+
+    def residual(state: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        beam.x, beam.y, beam.phi = (float(v) for v in state)
+        pts = beam.points()
+        f_x, f_y, m_rot, _ = couplings.forces(q_actual, _AT_REST, pts.p_e, pts.p_e_rate, beam.phi, 0.0)
+        acc = beam.accelerations(pts, f_x, f_y, m_rot, (0.0, 0.0), (0.0, 0.0))
+        return np.asarray(acc, dtype=np.float64) * inertia  # net force and moment: well scaled for the solver
+
+    x_p, y_p, phi_n = q_actual
+    hang = p.l_0 + p.m * g / max(p.k_p_par, 1e-12)  # straight below the interface, stretched by the weight
+    guess = np.array([x_p + hang * math.sin(phi_n) + p.a * math.cos(phi_n),
+                      y_p - hang * math.cos(phi_n) + p.a * math.sin(phi_n), phi_n])
+    solution, _, found, message = fsolve(residual, guess, full_output=True, xtol=1e-14)
+    worst = float(np.max(np.abs(residual(solution))))
+    if found != 1 or worst > 1e-9:
+        raise EquilibriumError(f'no static equilibrium of the beam at q\'_IP = {q_actual}: {message} '
+                               f'(largest residual {worst:.3g} N)')
+    pose = (float(solution[0]), float(solution[1]), float(solution[2]))
+    beam.x, beam.y, beam.phi = pose
+    points = beam.points()
+    heel, toe = points.heel, points.toe
+    if heel[1] <= 0.0 or toe[1] <= 0.0:
+        raise EquilibriumError(f'the beam hanging at {pose} touches the ground (heel y = {heel[1]:.6g} m, '
+                               f'toe y = {toe[1]:.6g} m): start the disc higher')
+    return pose

@@ -1,0 +1,89 @@
+"""The transfer system's twin: per DoF a pure delay, then a second-order lag (MODEL.md §7).
+
+G(s) = ω²/(s² + 2ζω·s + ω²) per interface DoF, in state form
+q̈' = ω²(u − q') − 2ζω·q̇', both states by forward Euler. The lag's output at step
+k is its state at k, so q'(t_k) depends only on commands before t_k (strictly
+proper). The ideal mode passes the delayed command straight through, q' = u, which
+with no delay is the reference solution's q' = q.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+from rths_common.params import TransferParams
+from rths_common.planar import Pose2
+
+
+class DelayLine:
+    """u_k = command at t_{k−n}, and the first command before that."""
+
+    __slots__ = ('_buffer',)
+
+    def __init__(self, n: int, initial: float) -> None:
+        self._buffer = deque([initial] * n, maxlen=n + 1)
+
+    def push(self, command: float) -> float:
+        """Feed the command of step k and get u_k."""
+        self._buffer.append(command)
+        return self._buffer[0]
+
+
+class SecondOrderLag:
+    """One DoF of G(s), starting at rest at ``initial``."""
+
+    __slots__ = ('q', 'v', '_w2', '_two_zeta_w')
+
+    def __init__(self, f_n: float, zeta: float, initial: float) -> None:
+        omega = 2.0 * math.pi * f_n
+        self._w2 = omega * omega
+        self._two_zeta_w = 2.0 * zeta * omega
+        self.q, self.v = initial, 0.0
+
+    def advance(self, u: float, dt: float) -> None:
+        """Step from t_k to t_{k+1} with input u_k."""
+        a = self._w2 * (u - self.q) - self._two_zeta_w * self.v
+        self.q, self.v = self.q + dt * self.v, self.v + dt * a
+
+
+class TransferSystem:
+    """Commanded q_IP in, executed q'_IP out, per DoF (x, y, φ).
+
+    Per step: `command` with q_IP(t_k), then `output` is q'_IP(t_k), then `advance`.
+    When `strictly_proper` (lag mode), `output` does not depend on that step's
+    command, so a node may publish it before the command arrives.
+    """
+
+    __slots__ = ('strictly_proper', '_delays', '_lags', '_u')
+
+    def __init__(self, p: TransferParams, q_ip_0: Pose2) -> None:
+        self.strictly_proper = p.mode == 'lag'
+        self._delays = (tuple(DelayLine(n, q) for n, q in zip(p.delay, q_ip_0, strict=True))
+                        if any(p.delay) else None)  # None: no delay, u_k = q_IP(t_k)
+        self._lags = tuple(SecondOrderLag(f, z, q) for f, z, q in zip(p.f_n, p.zeta, q_ip_0, strict=True))
+        self._u: Pose2 = q_ip_0
+
+    def command(self, q_ip: Pose2) -> None:
+        """The command of this step (decoded, as it arrived)."""
+        if self._delays is None:
+            self._u = q_ip
+            return
+        dx, dy, dphi = self._delays
+        self._u = (dx.push(q_ip[0]), dy.push(q_ip[1]), dphi.push(q_ip[2]))
+
+    def output(self) -> Pose2:
+        """q'_IP at this step."""
+        if self.strictly_proper:
+            lx, ly, lphi = self._lags
+            return (lx.q, ly.q, lphi.q)
+        return self._u
+
+    def advance(self, dt: float) -> None:
+        """Step the lags from t_k to t_{k+1} with this step's delayed command."""
+        if self.strictly_proper:
+            u = self._u
+            lx, ly, lphi = self._lags
+            lx.advance(u[0], dt)
+            ly.advance(u[1], dt)
+            lphi.advance(u[2], dt)
