@@ -74,7 +74,7 @@ class Summary:
 
 def versions() -> dict[str, str]:
     """Versions of what computed the run."""
-    return {name: version(name) for name in ('rths_bringup', 'rosbags', 'numpy', 'rclpy')}
+    return {name: version(name) for name in ('rths_bringup', 'rosbags', 'numpy', 'ros-jazzy-rclpy')}
 
 
 def planar_rows(rows: list[Row]) -> dict[str, np.ndarray]:

@@ -280,9 +280,9 @@ def from_flat(values: Mapping[str, object]) -> Parameters:
         converted, reason = _check(spec, values[key])
         if reason:
             problems.append(f'{key} = {values[key]!r}: {reason}')
-        checked[key] = converted
-    if not problems:
-        problems.extend(_cross_checks(checked))
+        else:
+            checked[key] = converted
+    problems.extend(_cross_checks(checked))
     if problems:
         raise ParameterError(problems)
     sections: dict[str, dict[str, Any]] = {}
@@ -295,7 +295,9 @@ def from_flat(values: Mapping[str, object]) -> Parameters:
 
 def _cross_checks(v: Mapping[str, Any]) -> list[str]:
     """Rules that involve more than one key."""
-    problems = []
+    problems: list[str] = []
+    if 'run.dt' not in v or 'run.t_stop' not in v:
+        return problems  # already refused on their own
     dt, t_stop = v['run.dt'], v['run.t_stop']
     dt_ns = dt * NS_PER_S
     if abs(dt_ns - round(dt_ns)) > 1e-6 * dt_ns:

@@ -1,0 +1,45 @@
+"""Shared fixtures: the study's parameters and, once per session, the study's runs with their bags."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from rths_bringup import config
+from rths_bringup.rundata import RunData, load_run
+from rths_bringup.runs import create_run_dir, simulate
+from rths_common.params import Parameters
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config'
+STUDY = ('reference', 'no_npc', 'npc', 'high_damping', 'high_damping_reference')
+
+
+def scenario(name: str | None, *overrides: str) -> Parameters:
+    """Parameters of paper.yaml, a scenario overlay and overrides."""
+    params, _ = config.resolve(CONFIG, name, [], list(overrides))
+    return params
+
+
+@pytest.fixture
+def paper() -> Parameters:
+    return scenario(None)
+
+
+@pytest.fixture(scope='session')
+def study_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The five runs of MODEL.md §10, each a complete run folder written by the in-process engine."""
+    root = tmp_path_factory.mktemp('study')
+    for name in STUDY:
+        out = root / name
+        create_run_dir(out, overwrite=False)
+        summary = simulate(scenario(name), out, scenario=name, storage='mcap', parameter_files=[], overrides=[])
+        assert summary.finished, summary.reason
+    return root
+
+
+@pytest.fixture(scope='session')
+def study(study_dir: Path) -> dict[str, RunData]:
+    """The five runs, read back from their bags."""
+    return {name: load_run(study_dir / name) for name in STUDY}

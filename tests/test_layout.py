@@ -1,0 +1,66 @@
+"""The repository is a ROS 2 workspace of ament_python packages whose physics imports no ROS (ARCHITECTURE.md)."""
+
+from __future__ import annotations
+
+import ast
+import configparser
+from pathlib import Path
+
+import pytest
+from catkin_pkg.package import parse_package
+
+from conftest import ROOT
+
+PACKAGES = ['rths_common', 'rths_num', 'rths_transfer', 'rths_exp', 'rths_npc', 'rths_bringup']
+NODES = {'rths_num': 'num_node', 'rths_transfer': 'transfer_node', 'rths_exp': 'exp_node', 'rths_npc': 'npc_node'}
+ROS_MODULES = ('rclpy', 'geometry_msgs', 'rosgraph_msgs', 'builtin_interfaces', 'std_msgs')
+
+
+@pytest.mark.parametrize('name', PACKAGES)
+def test_real_ament_python_package(name):
+    folder = ROOT / 'src' / name
+    package = parse_package(folder / 'package.xml')  # validates, maintainer e-mail included
+    assert package.name == name and package.package_format == 3
+    assert package.get_build_type() == 'ament_python'
+    assert all('@' in m.email and '.' in m.email.split('@')[1] for m in package.maintainers)
+    cfg = configparser.ConfigParser()
+    cfg.read(folder / 'setup.cfg')
+    assert cfg['develop']['script_dir'] == f'$base/lib/{name}'
+    assert cfg['install']['install_scripts'] == f'$base/lib/{name}'
+    assert (folder / 'resource' / name).is_file()
+    assert (folder / name / '__init__.py').is_file() or (folder / name / 'py.typed').is_file()
+    if name in NODES:
+        assert f"'{NODES[name]} = {name}.{NODES[name]}:main'" in (folder / 'setup.py').read_text()
+
+
+def imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(), filename=str(path))
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split('.')[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module.split('.')[0])
+    return names
+
+
+def physics_modules() -> list[Path]:
+    out = []
+    for name in ('rths_common', 'rths_num', 'rths_transfer', 'rths_exp', 'rths_npc'):
+        for path in sorted((ROOT / 'src' / name / name).glob('*.py')):
+            if not path.stem.endswith('_node') and path.stem != 'ros':
+                out.append(path)
+    return out
+
+
+def test_physics_imports_no_ros():
+    modules = physics_modules()
+    assert {p.stem for p in modules} >= {'excitation', 'disc', 'interface', 'actuator', 'couplings', 'contact',
+                                         'beam', 'equilibrium', 'npc', 'lowpass', 'params', 'planar', 'cdr'}
+    for path in modules:
+        assert not imports(path) & set(ROS_MODULES), path
+
+
+def test_engine_imports_no_ros():
+    for module in ('engine', 'runs', 'bag', 'findings', 'rundata'):
+        assert not imports(ROOT / 'src' / 'rths_bringup' / 'rths_bringup' / f'{module}.py') & set(ROS_MODULES)

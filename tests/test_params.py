@@ -1,0 +1,114 @@
+"""Parameter files, overlays, overrides and the refusal of wrong values (ARCHITECTURE.md, Configuration)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from conftest import CONFIG, scenario
+from rths_common.params import SCHEMA, ParameterError, from_flat, load, load_parameter_file, to_yaml
+
+
+def test_paper_holds_table_5_1(paper):
+    assert (paper.excitation.a_x, paper.excitation.a_y, paper.excitation.f_d) == (0.015, 0.005, 0.25)
+    assert paper.excitation.a_phi == pytest.approx(math.pi / 16, abs=1e-15)
+    assert paper.num.phi_0 == pytest.approx(math.pi / 8, abs=1e-15)
+    assert (paper.num.m, paper.num.r, paper.num.x_0, paper.num.y_0) == (9.6187, 0.01, 0.0, 0.0835)
+    assert paper.num.k_p == (1e4, 1e4, 100.0)
+    assert paper.num.k_d == (75.0, 75.0, 5.0)
+    e = paper.exp
+    assert (e.m, e.l, e.a, e.l_0) == (0.3813, 0.03, 0.005, 0.071)
+    assert (e.k_p_par, e.k_d_par, e.k_p_per, e.k_d_per, e.k_p_rot, e.k_d_rot) == (8650, 10, 1e6, 500, 0.5, 0.01)
+    assert (e.x_0, e.y_0, e.phi_0) == (0.0358, 0.01, 0.3581)
+    c = paper.contact
+    assert (c.k_y, c.v_y_max, c.k_x, c.v_x_max, c.mu_sl, c.mu_st, c.v_lim) == (784800, 0.03, 7848, 0.03, 0.8, 0.9, 0.01)
+    assert (paper.run.dt, paper.run.t_stop, paper.run.steps, paper.run.dt_ns) == (1e-4, 4.0, 40000, 100_000)
+    assert paper.world.g == 9.81
+    assert paper.transfer.f_n == (10.0, 10.0, 10.0) and paper.transfer.zeta == (0.7, 0.7, 0.7)
+    assert paper.transfer.delay == (0, 0, 0)
+    assert paper.npc.g_p == (800.0,) * 3 and paper.npc.t_lp == (0.05,) * 3
+    assert paper.npc.t_d == (0.005, 0.005, 0.05) and paper.npc.epsilon == 1e-9
+
+
+def test_scenario_overlays():
+    assert scenario('reference').transfer.mode == 'ideal' and not scenario('reference').npc.enabled
+    assert scenario('no_npc').transfer.mode == 'lag' and not scenario('no_npc').npc.enabled
+    assert scenario('npc').transfer.mode == 'lag' and scenario('npc').npc.enabled
+    high = scenario('high_damping')
+    assert high.num.k_d == (200.0, 200.0, 5.0) and not high.npc.enabled and high.transfer.mode == 'lag'
+    high_ref = scenario('high_damping_reference')
+    assert high_ref.num.k_d == (200.0, 200.0, 5.0) and high_ref.transfer.mode == 'ideal'
+
+
+def test_overrides_scalar_sets_every_dof_and_lists_set_each():
+    params = scenario('npc', 'npc.g_p=400', 'transfer.delay=[0, 2, 0]', 'npc.normalization=signed')
+    assert params.npc.g_p == (400.0, 400.0, 400.0)
+    assert params.transfer.delay == (0, 2, 0)
+    assert params.npc.normalization == 'signed'
+    assert scenario(None, 'num.k_d:=[1.0, 2.0, 3.0]').num.k_d == (1.0, 2.0, 3.0)  # the ROS spelling too
+
+
+def refusal(*overrides: str) -> str:
+    with pytest.raises(ParameterError) as err:
+        scenario(None, *overrides)
+    return str(err.value)
+
+
+@pytest.mark.parametrize(('override', 'expected'), [
+    ('npc.gp=400', 'npc.gp: unknown parameter (did you mean npc.g_p'),
+    ('exp.m=heavy', "exp.m = 'heavy': must be a float"),
+    ('exp.m=0', 'exp.m = 0: must be positive'),
+    ('num.m=-9.6', 'num.m = -9.6: must be positive'),
+    ('exp.l=0.0', 'exp.l = 0.0: must be positive'),
+    ('num.r=-0.01', 'num.r = -0.01: must be positive'),
+    ('run.dt=0', 'run.dt = 0: must be positive'),
+    ('run.dt=-1e-4', 'run.dt = -0.0001: must be positive'),
+    ('run.t_stop=4.00005', 'run.t_stop = 4.00005: must be a whole multiple of run.dt = 0.0001'),
+    ('run.dt=1.5e-10', 'run.dt = 1.5e-10: must be a whole number of nanoseconds'),
+    ('num.k_p=nan', 'num.k_p = nan: every entry must be finite'),
+    ('exp.a=.nan', 'exp.a = nan: must be finite'),
+    ('transfer.delay=[0, 1.5, 0]', 'transfer.delay = [0, 1.5, 0]: every entry must be an integer'),
+    ('transfer.delay=-1', 'transfer.delay = -1: every entry must not be negative'),
+    ('transfer.f_n=[10, 10]', 'transfer.f_n = [10, 10]: must be one value or 3'),
+    ('transfer.mode=fast', "transfer.mode = 'fast': must be one of 'lag', 'ideal'"),
+    ('npc.enabled=1', 'npc.enabled = 1: must be true or false'),
+    ('ros.frame_id=3', 'ros.frame_id = 3: must be a string'),
+])
+def test_wrong_values_are_refused_with_key_value_and_rule(override, expected):
+    assert expected in refusal(override)
+
+
+def test_every_problem_is_reported_at_once():
+    message = refusal('exp.m=0', 'num.r=-1', 'bogus=1')
+    assert 'exp.m = 0' in message and 'num.r = -1' in message and 'bogus: unknown parameter' in message
+
+
+def test_missing_keys_and_bad_files_are_refused(tmp_path: Path):
+    partial = tmp_path / 'partial.yaml'
+    partial.write_text('/**:\n  ros__parameters:\n    run:\n      dt: 1.0e-4\n')
+    with pytest.raises(ParameterError, match=r'run.t_stop: missing'):
+        load([partial])
+    not_ros = tmp_path / 'plain.yaml'
+    not_ros.write_text('run:\n  dt: 1.0e-4\n')
+    with pytest.raises(ParameterError, match='expected a ROS 2 parameter file'):
+        load([CONFIG / 'paper.yaml', not_ros])
+    with pytest.raises(ParameterError, match='cannot read'):
+        load([tmp_path / 'absent.yaml'])
+    with pytest.raises(ParameterError, match='must read key=value'):
+        load([CONFIG / 'paper.yaml'], ['npc.g_p'])
+
+
+def test_resolved_file_round_trips_exactly(paper, tmp_path: Path):
+    tweaked = paper.replace(**{'npc.g_p': '[123.456, 1e-3, 800]', 'exp.a': '0.1234567890123456789'})
+    path = tmp_path / 'params.yaml'
+    path.write_text(to_yaml(tweaked))
+    assert load([path]) == tweaked
+    assert from_flat(tweaked.flat()) == tweaked
+
+
+def test_paper_yaml_sets_exactly_the_schema_and_every_key_is_documented():
+    assert list(load_parameter_file(CONFIG / 'paper.yaml')) == list(SCHEMA)
+    for spec in SCHEMA.values():
+        assert spec.doc and (spec.unit or spec.kind in (bool, str) or spec.key.startswith('contact.mu')), spec.key
