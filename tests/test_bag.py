@@ -6,11 +6,11 @@ import math
 from pathlib import Path
 
 import pytest
+from conftest import STUDY, scenario
 from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from conftest import STUDY, scenario
 from rths_bringup.engine import Simulation
 from rths_bringup.runs import create_run_dir, simulate
 from rths_common.planar import through_pose_codec

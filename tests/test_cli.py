@@ -9,9 +9,9 @@ import sys
 import time
 from pathlib import Path
 
+from conftest import CONFIG, ROOT
 from rosbags.rosbag2 import Reader
 
-from conftest import CONFIG, ROOT
 from rths_common.params import load
 from rths_common.topics import TOPICS
 

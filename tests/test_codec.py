@@ -14,8 +14,13 @@ from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 
 from rths_common import cdr
-from rths_common.planar import pose_from_fields, pose_to_fields, through_pose_codec, wrench_from_fields, \
-    wrench_to_fields
+from rths_common.planar import (
+    pose_from_fields,
+    pose_to_fields,
+    through_pose_codec,
+    wrench_from_fields,
+    wrench_to_fields,
+)
 from rths_common.rates import BackwardDifference, wrap_angle
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

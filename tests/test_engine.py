@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-
 from conftest import scenario
+
 from rths_bringup.engine import Simulation
 from rths_common.planar import through_pose_codec
 

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import pytest
 from catkin_pkg.package import parse_package
-
 from conftest import ROOT
 
 PACKAGES = ['rths_common', 'rths_num', 'rths_transfer', 'rths_exp', 'rths_npc', 'rths_bringup']

@@ -6,8 +6,8 @@ import math
 from pathlib import Path
 
 import pytest
-
 from conftest import CONFIG, scenario
+
 from rths_common.params import SCHEMA, ParameterError, from_flat, load, load_parameter_file, to_yaml
 
 
