@@ -9,9 +9,9 @@ wrench codec is the identity on doubles), and each step runs in the order of
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from rths_common.divergence import describe, diverged
 from rths_common.params import Parameters
 from rths_common.planar import Pose2, Wrench2, through_pose_codec
 from rths_exp.twin import ExperimentalTwin
@@ -62,23 +62,17 @@ class Simulation:
         """All samples computed, or stopped by a divergence."""
         return self.divergence is not None or self.sample >= self.samples
 
-    def _describe_divergence(self) -> str:
-        disc, beam = self.disc, self.exp.beam
-        return (f'disc at {disc.pose()} moving {disc.vx, disc.vy, disc.vphi}, beam at {beam.pose()} moving '
-                f'{beam.vx, beam.vy, beam.vphi}; bound {self.params.run.state_bound} m or rad')
-
     def run(self, count: int | None = None) -> list[Row]:
         """The next ``count`` samples (default: all that remain), fewer if the run diverges."""
         stop = self.samples if count is None else min(self.sample + count, self.samples)
-        dt, rows = self.dt, []
+        dt = self.dt
+        rows: list[Row] = []
         excitation, disc, transfer, exp, npc = self.excitation, self.disc, self.transfer, self.exp, self.npc
-        beam, bound, isfinite = exp.beam, self.params.run.state_bound, math.isfinite
+        beam, bound = exp.beam, self.params.run.state_bound
         for k in range(self.sample, stop):
-            # a state beyond the bound or not finite (NaN fails every comparison) ends the run here
-            if not (abs(disc.x) <= bound and abs(disc.y) <= bound and abs(disc.phi) <= bound
-                    and abs(beam.x) <= bound and abs(beam.y) <= bound and abs(beam.phi) <= bound
-                    and isfinite(disc.vx + disc.vy + disc.vphi + beam.vx + beam.vy + beam.vphi)):
-                self.divergence = Divergence(k, self._describe_divergence())
+            if diverged(disc, bound) or diverged(beam, bound):  # the run ends here, before sample k
+                self.divergence = Divergence(k, f'{describe("disc", disc)}, {describe("beam", beam)}; '
+                                                f'bound {bound} m or rad')
                 break
             exc = excitation.at(k * dt)
             q_ip = disc.interface_pose()

@@ -1,0 +1,419 @@
+"""The launcher of the distributed loop: four nodes and a recorder, each its own process (ARCHITECTURE.md).
+
+There is no ``ros2 launch`` here, so this does its job: it gives the run its own
+ROS_DOMAIN_ID and localhost-only discovery, starts the recorder and then the
+nodes with the run's resolved parameter file, shows progress, and ends every
+process it started. A node that dies, hangs or refuses its input ends the run:
+the others are stopped, the recorder closes the bag with every sample it got,
+and the summary names the node and the last t_k it published.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import fcntl
+import json
+import os
+import queue
+import random
+import shlex
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+from rths_bringup.bag import read_topics
+from rths_bringup.runs import BAG_DIR, PARAMS_FILE, ProgressCallback, Status, StopRequest, Summary, versions
+from rths_common.params import Parameters, to_yaml
+from rths_common.ros import NODE_OF, STATUS_DIR_ENV
+from rths_common.topics import (
+    DEFAULT_NAMESPACE,
+    EXP_STATE,
+    IP_ACTUAL,
+    IP_COMMAND,
+    NUM_STATE,
+    TOPICS,
+    WRENCH_FEEDBACK,
+    WRENCH_MEASURED,
+)
+
+NODES = {'num_node': 'rths_num.num_node', 'transfer_node': 'rths_transfer.transfer_node',
+         'exp_node': 'rths_exp.exp_node', 'npc_node': 'rths_npc.npc_node'}
+"""Node name: module of its entry point (``ros2 run <package> <node>`` on a full ROS install)."""
+RECORDER = 'recorder'
+DOMAIN_LOCKS = Path(os.environ.get('RTHS_DOMAIN_LOCK_DIR', Path(tempfile.gettempdir()) / 'rths-domains'))
+MAX_DOMAIN_ID = 232  # Fast DDS's default port mapping ends here
+STOP_GRACE_S = 3.0
+RECORDER_NICE = 10
+"""The recorder is off the loop's critical path: the scheduler should prefer the nodes."""
+LOGS = 'logs'
+
+
+class LaunchError(RuntimeError):
+    """The graph could not be started."""
+
+
+@contextlib.contextmanager
+def domain(requested: int | None) -> Iterator[int]:
+    """A ROS_DOMAIN_ID for the run: the requested one, or one no other rths run holds (a lock file per id)."""
+    if requested is not None:
+        if not 0 <= requested <= MAX_DOMAIN_ID:
+            raise LaunchError(f'--domain-id {requested}: must be within 0..{MAX_DOMAIN_ID}')
+        yield requested
+        return
+    DOMAIN_LOCKS.mkdir(parents=True, exist_ok=True)
+    candidates = list(range(1, MAX_DOMAIN_ID + 1))
+    random.shuffle(candidates)
+    for candidate in candidates:
+        handle = (DOMAIN_LOCKS / f'{candidate}.lock').open('w')
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        try:
+            yield candidate
+        finally:
+            handle.close()
+        return
+    raise LaunchError('every ROS_DOMAIN_ID 1..232 is held by another rths run')
+
+
+def _die_with_parent(nice: int = 0) -> None:
+    """In the child: own process group (Ctrl-C reaches only the launcher), SIGTERM if the launcher dies."""
+    os.setsid()
+    if nice:
+        os.nice(nice)
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
+@dataclass
+class Child:
+    """One started process."""
+
+    name: str
+    proc: subprocess.Popen[bytes]
+    log: Path
+
+    def stopped(self) -> bool:
+        """Whether the process is stopped (SIGSTOP): it can only be killed or continued."""
+        try:
+            return Path(f'/proc/{self.proc.pid}/stat').read_text().split(') ', 1)[1].startswith('T')
+        except (OSError, IndexError):
+            return False
+
+
+@dataclass
+class Fault:
+    """What ended a run early."""
+
+    node: str
+    status: str
+    message: str
+    last_t: float | None = None
+
+
+@dataclass
+class Graph:
+    """The processes of one run and what is known of them."""
+
+    out: Path
+    env: dict[str, str]
+    namespace: str
+    children: dict[str, Child] = field(default_factory=dict)
+    events: queue.Queue[dict[str, Any]] = field(default_factory=queue.Queue)
+    counts: dict[str, int] = field(default_factory=dict)
+    last: dict[str, int] = field(default_factory=dict)
+    recorder_done: dict[str, Any] | None = None
+
+    def start(self, name: str, command: Sequence[str], stdout_pipe: bool = False, nice: int = 0) -> Child:
+        """Start one process with its log file."""
+        log = self.out / LOGS / f'{name}.log'
+        handle = log.open('wb')
+        proc = subprocess.Popen(list(command), env=self.env, stdout=subprocess.PIPE if stdout_pipe else handle,
+                                stderr=handle, stdin=subprocess.DEVNULL, cwd=self.out,
+                                preexec_fn=lambda: _die_with_parent(nice))  # noqa: PLW1509 - setsid, PDEATHSIG, nice
+        handle.close()
+        child = Child(name, proc, log)
+        self.children[name] = child
+        if stdout_pipe:
+            assert proc.stdout is not None
+            threading.Thread(target=self._read_events, args=(proc.stdout,), daemon=True).start()
+        return child
+
+    def _read_events(self, stream: IO[bytes]) -> None:
+        for line in stream:
+            with contextlib.suppress(ValueError):
+                self.events.put(json.loads(line))
+
+    def drain_events(self) -> list[dict[str, Any]]:
+        """Recorder events since the last call; keeps counts up to date."""
+        events: list[dict[str, Any]] = []
+        while True:
+            try:
+                event = self.events.get_nowait()
+            except queue.Empty:
+                return events
+            if 'counts' in event:
+                self.counts, self.last = event['counts'], event['last']
+            if event.get('event') == 'done':
+                self.recorder_done = event
+            events.append(event)
+
+    def status(self, name: str) -> dict[str, Any] | None:
+        """What a node wrote about how it ended."""
+        path = self.out / LOGS / f'{name}.status.json'
+        return json.loads(path.read_text(encoding='utf-8')) if path.is_file() else None
+
+    def last_t(self, name: str, dt: float) -> float | None:
+        """The last t_k the recorder got from a node (its newest output stamp)."""
+        role = next((r for r, n in NODE_OF.items() if n == name), None)
+        stamps = [self.last.get(t.name, -1) for t in TOPICS if t.producer == role]
+        newest = max(stamps, default=-1)
+        return newest * 1e-9 if newest >= 0 else None
+
+    def stop(self, names: Sequence[str], grace: float = STOP_GRACE_S) -> None:
+        """SIGINT (after SIGCONT if stopped), then SIGKILL what has not ended after ``grace`` seconds."""
+        live = [self.children[n] for n in names if n in self.children and self.children[n].proc.poll() is None]
+        for child in live:
+            with contextlib.suppress(ProcessLookupError):
+                if child.stopped():
+                    os.kill(child.proc.pid, signal.SIGCONT)
+                child.proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + grace
+        for child in live:
+            try:
+                child.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                child.proc.kill()
+                child.proc.wait()
+
+
+def node_command(name: str, module: str, params_file: Path, namespace: str, replace: dict[str, str]) -> list[str]:
+    """How a node is started: its module with the run's parameters, or the user's replacement."""
+    ros = ['--ros-args', '--params-file', str(params_file), '-r', f'__ns:={namespace}']
+    if name in replace:
+        return [*shlex.split(replace[name]), *ros]
+    return [sys.executable, '-m', module, *ros]
+
+
+def clean_shared_memory(env: dict[str, str]) -> None:
+    """Remove Fast DDS shared-memory files that processes which ended abnormally left in /dev/shm."""
+    fastdds = Path(sys.executable).parent / 'fastdds'
+    if fastdds.exists():
+        subprocess.run([str(fastdds), 'shm', 'clean'], env=env, capture_output=True, timeout=60, check=False)
+
+
+def launch(params: Parameters, out: Path, *, scenario: str, storage: str, domain_id: int | None,
+           namespace: str = DEFAULT_NAMESPACE, parameter_files: list[str], overrides: list[str],
+           replace: dict[str, str] | None = None, progress: ProgressCallback | None = None) -> Summary:
+    """Run the distributed loop into the (empty) run folder ``out``: bag, params.yaml, summary.json, logs/."""
+    replace = replace or {}
+    unknown = set(replace) - set(NODES)
+    if unknown:
+        raise LaunchError(f'--node {", ".join(sorted(unknown))}: not a node of the loop ({", ".join(NODES)})')
+    (out / LOGS / 'ros').mkdir(parents=True)
+    params_file = out / PARAMS_FILE
+    params_file.write_text(to_yaml(params), encoding='utf-8')
+    samples, dt = params.run.steps + 1, params.run.dt
+    start = time.perf_counter()
+    fault: Fault | None = None
+    stop = StopRequest()
+    with domain(domain_id) as chosen, stop.installed():
+        env = {**os.environ, 'ROS_DOMAIN_ID': str(chosen), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+               'ROS_LOG_DIR': str((out / LOGS / 'ros').resolve()), STATUS_DIR_ENV: str((out / LOGS).resolve()),
+               'PYTHONUNBUFFERED': '1', 'RCUTILS_COLORIZED_OUTPUT': '0'}
+        graph = Graph(out.resolve(), env, namespace)
+        try:
+            fault = _run(graph, params, params_file.resolve(), namespace, storage, replace, samples, dt, stop,
+                         progress, start)
+        finally:
+            graph.stop(list(NODES))
+            graph.stop([RECORDER], grace=10.0)
+            graph.drain_events()
+            clean_shared_memory(env)
+    wall = time.perf_counter() - start
+    return _summary(params, graph, fault, stop, scenario, storage, chosen, wall, parameter_files, overrides)
+
+
+def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, storage: str,
+         replace: dict[str, str], samples: int, dt: float, stop: StopRequest, progress: ProgressCallback | None,
+         start: float) -> Fault | None:
+    recorder = graph.start(RECORDER, [sys.executable, '-m', 'rths_bringup.recorder', '--out',
+                                      str(graph.out / BAG_DIR), '--storage', storage, '--ros-args',
+                                      '--params-file', str(params_file), '-r', f'__ns:={namespace}'],
+                           stdout_pipe=True, nice=RECORDER_NICE)
+    deadline = time.monotonic() + params.ros.startup_timeout
+    while not any(e.get('event') == 'ready' for e in graph.drain_events()):
+        if recorder.proc.poll() is not None or time.monotonic() > deadline:
+            return Fault(RECORDER, 'failed', f'the recorder did not start (see {recorder.log})')
+        if stop.requested:
+            return None
+        time.sleep(0.02)
+    for name, module in NODES.items():
+        graph.start(name, node_command(name, module, params_file, namespace, replace))
+    first_timeout: float | None = None
+    finished_at: dict[str, float] = {}
+    stall = Stall(params.ros.timeout + STALL_MARGIN_S)
+    while True:
+        graph.drain_events()
+        if progress:
+            progress(min(graph.counts.get('/clock', 0), samples), samples, time.perf_counter() - start)
+        if stop.requested:
+            return None
+        ended = {name: child.proc.poll() for name, child in graph.children.items() if name in NODES}
+        for name, code in ended.items():
+            status = graph.status(name)
+            if status is not None and status['status'] == 'finished':
+                ended[name] = _finished(graph, name, code, finished_at)
+            elif code is not None and code != 0:
+                if status is None or status['status'] not in ('timeout', 'interrupted'):
+                    return _fault_of(graph, name, code, status, dt)
+                if status['status'] == 'timeout' and first_timeout is None:
+                    first_timeout = time.monotonic()
+        if first_timeout is None and stall.stalled(sum(graph.counts.values())):
+            return Fault('graph', 'stalled', f'no message for {stall.limit:g} s and no node reported why; '
+                         f'the newest stamps: {graph.last}')
+        if first_timeout is not None and (time.monotonic() - first_timeout > params.ros.timeout + 1.0
+                                          or all(code is not None for code in ended.values())):
+            return _hung_node(graph, dt)
+        if all(code == 0 for code in ended.values()):
+            break
+        if recorder.proc.poll() not in (None, 0) or (recorder.proc.poll() == 0 and not _complete(graph)):
+            return Fault(RECORDER, 'failed', f'the recorder ended early (see {recorder.log})')
+        time.sleep(0.05)
+    deadline = time.monotonic() + params.ros.timeout
+    while recorder.proc.poll() is None and time.monotonic() < deadline:  # it stops once it has every sample
+        graph.drain_events()
+        time.sleep(0.02)
+    graph.drain_events()
+    if progress:
+        progress(min(graph.counts.get('/clock', 0), samples), samples, time.perf_counter() - start)
+    return None
+
+
+STALL_MARGIN_S = 5.0
+FINISHED_EXIT_GRACE_S = 5.0
+
+
+class Stall:
+    """Notices when a count stops growing for ``limit`` seconds."""
+
+    def __init__(self, limit: float) -> None:
+        self.limit, self._count, self._since = limit, -1, time.monotonic()
+
+    def stalled(self, count: int) -> bool:
+        """Whether ``count`` has not changed for longer than the limit."""
+        if count != self._count:
+            self._count, self._since = count, time.monotonic()
+        return time.monotonic() - self._since > self.limit
+
+
+def _finished(graph: Graph, name: str, code: int | None, finished_at: dict[str, float]) -> int | None:
+    """A node that reported all its samples is done; if its teardown hangs, end it (exit code 0 then)."""
+    if code is not None:
+        return 0
+    since = finished_at.setdefault(name, time.monotonic())
+    if time.monotonic() - since > FINISHED_EXIT_GRACE_S:
+        graph.children[name].proc.kill()
+        graph.children[name].proc.wait()
+        return 0
+    return None
+
+
+def _complete(graph: Graph) -> bool:
+    """The recorder said it has every sample."""
+    graph.drain_events()
+    return graph.recorder_done is not None and graph.recorder_done.get('reason') == 'complete'
+
+
+def _fault_of(graph: Graph, name: str, code: int, status: dict[str, Any] | None, dt: float) -> Fault:
+    if status is not None:
+        return Fault(name, status['status'], status['message'], graph.last_t(name, dt))
+    how = f'was killed by {signal.Signals(-code).name}' if code < 0 else f'exited with status {code}'
+    return Fault(name, 'died', f'{name} {how} without a report (see {graph.children[name].log})',
+                 graph.last_t(name, dt))
+
+
+def _hung_node(graph: Graph, dt: float) -> Fault:
+    """Follow who waited for whom from the timeouts reported to the node that did not report: it hangs."""
+    reports = {name: graph.status(name) for name in NODES}
+    waits = {name: r['producer'] for name, r in reports.items() if r and r['status'] == 'timeout' and 'producer' in r}
+    if not waits:  # a timeout before the first sample: nobody to follow
+        name, report = next((n, r) for n, r in reports.items() if r and r['status'] == 'timeout')
+        return Fault(name, 'timeout', report['message'], graph.last_t(name, dt))
+    name = next(iter(waits))
+    seen = {name}
+    while name in waits and waits[name] not in seen:
+        name = waits[name]
+        seen.add(name)
+    waiter = next(n for n, p in waits.items() if p == name) if name in waits.values() else None
+    detail = (reports[waiter] or {}).get('message', '') if waiter else ''
+    return Fault(name, 'hung', f'{name} stopped publishing (last t_k = {graph.last_t(name, dt)} s); {detail}',
+                 graph.last_t(name, dt))
+
+
+def _summary(params: Parameters, graph: Graph, fault: Fault | None, stop: StopRequest, scenario: str,
+             storage: str, domain_id: int, wall: float, parameter_files: list[str],
+             overrides: list[str]) -> Summary:
+    statuses = {name: graph.status(name) for name in NODES}
+    samples = min(graph.counts.values()) if graph.counts else 0
+    status: Status
+    reason = None
+    if fault is not None:
+        diverged = fault.status == 'diverged'
+        status = 'diverged' if diverged else 'failed'
+        reason = fault.message if diverged else f'{fault.node} {fault.status}: {fault.message}'
+    elif stop.requested is not None:
+        status, reason = 'interrupted', f'stopped by {stop.requested} after {samples} samples'
+    elif samples == params.run.steps + 1:
+        status = 'finished'
+    else:
+        status, reason = 'failed', f'the recorder got only {samples} samples on every topic'
+    simulated = max(samples - 1, 0) * params.run.dt
+    exp_report, num_report = statuses.get('exp_node') or {}, statuses.get('num_node') or {}
+    initial: dict[str, Any] = {'beam_table_5_1': {'x': params.exp.x_0, 'y': params.exp.y_0, 'phi': params.exp.phi_0}}
+    if 'beam_equilibrium' in exp_report:
+        initial['beam_equilibrium'] = exp_report['beam_equilibrium']
+    if 'preloads' in num_report:
+        initial['preloads'] = num_report['preloads']
+    return Summary(
+        scenario=scenario, engine='distributed', status=status, reason=reason, samples=samples,
+        samples_expected=params.run.steps + 1, t_end=(samples - 1) * params.run.dt if samples else None,
+        wall_time_s=wall, real_time_factor=simulated / wall if wall > 0 else 0.0, finished=status == 'finished',
+        storage=storage, parameter_files=parameter_files, overrides=overrides,
+        final_state=_final_state(graph.out / BAG_DIR, graph.namespace, params.run.dt) if samples else {},
+        initial_state=initial,
+        extra={'domain_id': domain_id, 'messages_per_topic': graph.counts,
+               'cpu_s': {**{n: (r or {}).get('cpu_s') for n, r in statuses.items()},
+                         RECORDER: (graph.recorder_done or {}).get('cpu_s')},
+               'fault': None if fault is None else fault.__dict__,
+               'nodes': {name: {'exit_code': graph.children[name].proc.returncode if name in graph.children else None,
+                                'status': s['status'] if s else None, 'message': s['message'] if s else None}
+                         for name, s in statuses.items()}},
+        versions=versions())
+
+
+def _final_state(bag: Path, namespace: str, dt: float) -> dict[str, Any]:
+    """The last sample every topic has, from the bag."""
+    from rths_bringup.rundata import planar_pose, planar_wrench  # noqa: PLC0415 - avoid a cycle
+
+    topics = {'disc': NUM_STATE, 'beam': EXP_STATE, 'q_ip': IP_COMMAND, 'q_ip_actual': IP_ACTUAL,
+              'f_measured': WRENCH_MEASURED, 'f_npc': WRENCH_FEEDBACK}
+    data = read_topics(bag, [t.resolve(namespace) for t in topics.values()])
+    n = min(len(stamps) for stamps, _ in data.values())
+    out: dict[str, Any] = {'t': (n - 1) * dt}
+    for key, topic in topics.items():
+        values = data[topic.resolve(namespace)][1][n - 1:n]
+        planar = planar_pose(values) if topic.msgtype.endswith('PoseStamped') else planar_wrench(values)
+        names = ('x', 'y', 'phi') if topic.msgtype.endswith('PoseStamped') else ('f_x', 'f_y', 'm_z')
+        out[key] = dict(zip(names, (float(v) for v in planar[0]), strict=True))
+    return out

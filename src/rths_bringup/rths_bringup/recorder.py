@@ -1,0 +1,141 @@
+"""recorder_node: every topic of the loop, serialised as it travels, into a rosbag2 bag.
+
+Bag timestamps are the messages' header stamps (simulated time), so a distributed
+run gives the same bag as the in-process engine. It stops when every topic has all
+its samples, or on SIGINT/SIGTERM after draining what is still in flight; either
+way the bag is closed valid. On stdout it reports JSON lines: ``ready`` once
+subscribed, ``progress`` a few times a second, ``done`` at the end.
+
+    recorder_node --out runs/x/bag [--storage mcap] --ros-args --params-file config/paper.yaml -r __ns:=/rths
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+from types import FrameType
+
+import rclpy
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
+
+from rths_bringup.bag import BagWriter
+from rths_common import cdr
+from rths_common.params import ParameterError
+from rths_common.ros import LOOP_QOS, WAIT_SLICE_NS, msg_class, ros_parameters
+from rths_common.topics import TOPICS
+
+DRAIN_QUIET_S = 0.3
+"""After a stop request, end once nothing has arrived for this long."""
+DRAIN_MAX_S = 3.0
+PROGRESS_EVERY_S = 0.2
+BATCH_S = 0.002
+
+
+def say(kind: str, **fields: object) -> None:
+    """One JSON line for the launcher."""
+    print(json.dumps({'event': kind, **fields}), flush=True)
+
+
+class Recorder:
+    """Raw subscriptions on every topic of the loop, written to the bag as they arrive."""
+
+    def __init__(self, node: Node, bag: BagWriter, samples: int) -> None:
+        self.node, self.bag, self.samples = node, bag, samples
+        self.subscriptions = [(topic, node.create_subscription(msg_class(topic.msgtype), topic.name, _unused,
+                                                                LOOP_QOS, raw=True).handle) for topic in TOPICS]
+        self.classes = [msg_class(topic.msgtype) for topic in TOPICS]
+        self.counts = {topic.name: 0 for topic in TOPICS}
+        self.last = {topic.name: -1 for topic in TOPICS}
+        self.wait_set = _rclpy.WaitSet(len(self.subscriptions), 0, 0, 0, 0, 0, node.context.handle)
+
+    @property
+    def complete(self) -> bool:
+        """Every topic has every sample."""
+        return all(count >= self.samples for count in self.counts.values())
+
+    def spin(self, timeout_ns: int) -> int:
+        """Wait for messages and write all that arrived; returns how many.
+
+        After a wake-up it lets messages gather for `BATCH_S` before taking them: the
+        recorder is off the loop's critical path, and every wake-up costs the loop CPU.
+        """
+        ws = self.wait_set
+        ws.clear_entities()
+        for _, handle in self.subscriptions:
+            ws.add_subscription(handle)
+        ws.wait(timeout_ns)
+        time.sleep(BATCH_S)
+        written = 0
+        for i, (topic, handle) in enumerate(self.subscriptions):
+            while (taken := handle.take_message(self.classes[i], True)) is not None:
+                data = taken[0]
+                stamp = cdr.stamp_of(data)
+                self.bag.write(topic.name, stamp, data)
+                self.counts[topic.name] += 1
+                self.last[topic.name] = stamp
+                written += 1
+        return written
+
+
+def _unused(_msg: object) -> None:
+    raise AssertionError('the recorder takes its messages from its wait set')
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of ``recorder_node``."""
+    argv = sys.argv if argv is None else argv
+    parser = argparse.ArgumentParser(prog='recorder_node', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--out', type=Path, required=True, help='bag folder to create')
+    parser.add_argument('--storage', choices=['mcap', 'sqlite3'], default='mcap')
+    options = parser.parse_args(remove_ros_args(argv)[1:])
+    stop: list[str] = []
+
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
+        stop.append(signal.Signals(signum).name)
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, on_signal)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    node = Node('recorder', namespace='/rths', automatically_declare_parameters_from_overrides=True,
+                allow_undeclared_parameters=True)
+    try:
+        params = ros_parameters(node)
+    except ParameterError as err:
+        print(f'recorder: {err}', file=sys.stderr)
+        sys.exit(2)
+    recorder: Recorder | None = None
+    reason = 'complete'
+    try:
+        with BagWriter(options.out, options.storage, node.get_namespace()) as bag:
+            recorder = Recorder(node, bag, params.run.steps + 1)
+            say('ready', namespace=node.get_namespace())
+            next_report = time.monotonic()
+            while not recorder.complete and not stop:
+                recorder.spin(WAIT_SLICE_NS)
+                if time.monotonic() >= next_report:
+                    say('progress', counts=recorder.counts, last=recorder.last)
+                    next_report = time.monotonic() + PROGRESS_EVERY_S
+            if stop:
+                reason = f'stopped by {stop[0]}'
+                quiet_since = drain_start = time.monotonic()
+                while time.monotonic() - quiet_since < DRAIN_QUIET_S and time.monotonic() - drain_start < DRAIN_MAX_S:
+                    if recorder.spin(50_000_000):
+                        quiet_since = time.monotonic()
+    finally:
+        if recorder is not None:
+            say('done', reason=reason, counts=recorder.counts, last=recorder.last, messages=recorder.bag.count,
+                cpu_s=time.process_time())
+        node.destroy_node()
+        rclpy.shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,348 @@
+"""The lock-step helper: what every node of the loop does with ROS 2, so that the nodes stay thin.
+
+A `LockstepNode` reads and validates the parameters like the engine, publishes and
+subscribes serialised CDR (`rths_common.cdr`, no Python message conversion), and
+waits on a hand-built wait set. `receive` returns the next sample of an input only
+if its stamp is exactly the one expected, so nothing is computed from stale,
+missing, duplicated or reordered data; a wait longer than the timeout stops the
+node with a report naming the input, its producer and t_k.
+
+QoS of every loop topic: reliable (a lost sample breaks the lock-step), keep-all
+(a slow reader - the recorder - throttles the writer instead of losing samples),
+volatile (nothing is published before every expected reader has matched, see
+`wait_for_readers`, so no history is needed for late joiners).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import ok
+
+from rths_common import cdr
+from rths_common.params import ParameterError, Parameters, from_flat
+from rths_common.planar import Pose2, Wrench2, pose_from_fields, pose_to_fields, wrench_from_fields, wrench_to_fields
+from rths_common.topics import CLOCK, POSE, TOPICS, VECTOR, WRENCH, Topic
+
+LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+"""QoS of every topic of the loop, /clock included."""
+
+ROS_OWN_PARAMETERS = frozenset({'use_sim_time', 'start_type_description_service'})
+"""Parameters every rclpy node declares itself; not part of the bench's schema."""
+NODE_OF = {'num': 'num_node', 'transfer': 'transfer_node', 'exp': 'exp_node', 'npc': 'npc_node'}
+STATUS_DIR_ENV = 'RTHS_STATUS_DIR'
+"""Where a node writes <node>.status.json when it ends (set by the launcher)."""
+PROFILE_DIR_ENV = 'RTHS_PROFILE_DIR'
+"""If set, each node runs under cProfile and writes <node>.prof there (a development aid)."""
+CLOSE_TIMEOUT_S = 5.0
+WAIT_SLICE_NS = 100_000_000
+"""Longest single wait: signals are handled between slices."""
+EXIT_FINISHED, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
+
+
+class LockstepError(RuntimeError):
+    """The run cannot go on; ``status`` is 'timeout', 'refused', 'diverged', 'interrupted' or 'failed'."""
+
+    def __init__(self, status: str, message: str, **details: object) -> None:
+        super().__init__(message)
+        self.status = status
+        self.details = details
+
+
+def ros_parameters(node: Node) -> Parameters:
+    """The node's parameters (from --params-file and -p), validated exactly as the engine does."""
+    values: dict[str, Any] = {}
+    for name in node.list_parameters([], 0).names:  # depth 0: every parameter
+        if name not in ROS_OWN_PARAMETERS:
+            value = node.get_parameter(name).value
+            values[name] = list(value) if isinstance(value, Sequence) and not isinstance(value, str) else value
+    return from_flat(values)
+
+
+@dataclass
+class _Input:
+    topic: Topic
+    handle: Any
+    msg_class: Any
+    queue: deque[bytes]
+    next_stamp: int
+    n_doubles: int
+
+
+class LockstepNode:
+    """One process of the loop: raw I/O, stamp discipline, timeouts, status and a clean end."""
+
+    def __init__(self, name: str, role: str, inputs: Sequence[Topic], outputs: Sequence[Topic],
+                 args: list[str] | None = None) -> None:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        self.name, self.role = name, role
+        self.node = Node(name, namespace='/rths', automatically_declare_parameters_from_overrides=True,
+                         allow_undeclared_parameters=True)
+        self.log = self.node.get_logger()
+        self.stop_signal: str | None = None
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, self._on_signal)
+        try:
+            self.params = ros_parameters(self.node)
+        except ParameterError as err:
+            self.close()
+            raise LockstepError('refused', f'{name}: {err}') from err
+        run = self.params.run
+        self.dt_ns, self.samples = run.dt_ns, run.steps + 1
+        self.timeout_ns = round(self.params.ros.timeout * 1e9)
+        self.startup_timeout_ns = round(self.params.ros.startup_timeout * 1e9)
+        self._started = False
+        frame = self.params.ros.frame_id
+        self._layouts = {t.name: cdr.StampedLayout(frame, cdr.DOUBLES[t.msgtype]) for t in outputs
+                         if t.msgtype != CLOCK}
+        self._publishers = {t.name: self.node.create_publisher(msg_class(t.msgtype), t.name, LOOP_QOS)
+                            for t in outputs}
+        self._raw = {name: pub.handle for name, pub in self._publishers.items()}
+        # topics no node of the loop reads go out in batches: one wake-up of the recorder per batch
+        self._batched = {t.name for t in outputs if not t.consumers}
+        self._batch_limit = self.params.ros.record_batch * max(len(self._batched), 1)
+        self._pending: list[tuple[Any, bytes]] = []
+        self._inputs: dict[str, _Input] = {}
+        for topic in inputs:
+            cls = msg_class(topic.msgtype)
+            sub = self.node.create_subscription(cls, topic.name, _never_called, LOOP_QOS, raw=True)
+            self._inputs[topic.name] = _Input(topic, sub.handle, cls, deque(), 0,
+                                              cdr.DOUBLES.get(topic.msgtype, 0))
+        self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.node.context.handle)
+        self.last_stamp = -1
+        self.report: dict[str, object] = {}
+        """What the node wants in its status besides how it ended (e.g. the initial state)."""
+
+    def run(self) -> None:
+        """The node's loop over the samples."""
+        raise NotImplementedError
+
+    def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
+        self.stop_signal = signal.Signals(signum).name
+
+    # -- outputs -------------------------------------------------------------------------------
+
+    def wait_for_readers(self) -> None:
+        """Block until every publisher has matched its consumers (and the recorder, unless told not to)."""
+        recorder = 1 if self.params.ros.wait_for_recorder else 0
+        deadline = time.monotonic_ns() + self.startup_timeout_ns
+        for topic in TOPICS:
+            if topic.name not in self._publishers:
+                continue
+            wanted = len(topic.consumers) + recorder
+            while self._publishers[topic.name].get_subscription_count() < wanted:
+                self._check_signal()
+                if time.monotonic_ns() > deadline:
+                    matched = self._publishers[topic.name].get_subscription_count()
+                    raise LockstepError('timeout', f'{self.name}: {matched} of {wanted} readers of {topic.name} '
+                                        f'({", ".join(NODE_OF[c] for c in topic.consumers) or "none"}'
+                                        f'{" and the recorder" if recorder else ""}) appeared within '
+                                        f'{self.params.ros.startup_timeout} s', topic=topic.name)
+                time.sleep(0.005)
+        self._started = True
+
+    def publish(self, topic: str, k: int, values: Sequence[float]) -> None:
+        """The output of sample k on a Header + doubles topic: at once on a loop topic, batched on a record-only one."""
+        data = self._layouts[topic].encode(k * self.dt_ns, values)
+        if topic in self._batched:
+            self._pending.append((self._raw[topic], data))
+            if len(self._pending) >= self._batch_limit:
+                self.flush()
+        else:
+            self._raw[topic].publish_raw(data)
+        self.last_stamp = k
+
+    def flush(self) -> None:
+        """Publish what the record-only topics have gathered, in order."""
+        for handle, data in self._pending:
+            handle.publish_raw(data)
+        self._pending.clear()
+
+    def publish_pose(self, topic: str, k: int, pose: Pose2) -> None:
+        """A planar pose (MODEL.md §1)."""
+        self.publish(topic, k, pose_to_fields(pose))
+
+    def publish_wrench(self, topic: str, k: int, wrench: Wrench2) -> None:
+        """A planar wrench (MODEL.md §1)."""
+        self.publish(topic, k, wrench_to_fields(wrench))
+
+    def publish_clock(self, k: int) -> None:
+        """/clock at t_k (a record-only topic: batched)."""
+        self._pending.append((self._raw['/clock'], cdr.encode_clock(k * self.dt_ns)))
+
+    # -- inputs --------------------------------------------------------------------------------
+
+    def receive(self, topic: str, k: int) -> tuple[float, ...]:
+        """The doubles of sample k of an input, once it is there and stamped exactly t_k.
+
+        Only this input's subscription is waited on, so samples of other inputs that arrive
+        meanwhile do not wake the node; they wait in their readers until asked for.
+        """
+        entry = self._inputs[topic]
+        if not entry.queue and not self._take(entry):
+            timeout = self.timeout_ns if entry.next_stamp else self.startup_timeout_ns
+            deadline = time.monotonic_ns() + timeout
+            ws = self._wait_set
+            while not entry.queue:
+                self._check_signal()
+                now = time.monotonic_ns()
+                if now > deadline:
+                    producer = NODE_OF[entry.topic.producer]
+                    raise LockstepError(
+                        'timeout', f'{self.name}: no {self._resolved(entry)} from {producer} for t_k = '
+                        f'{k * self.dt_ns * 1e-9:.4f} s within {timeout * 1e-9:g} s',
+                        topic=self._resolved(entry), producer=producer, t_k=k * self.dt_ns * 1e-9, sample=k)
+                ws.clear_entities()
+                ws.add_subscription(entry.handle)
+                ws.wait(min(deadline - now, WAIT_SLICE_NS))
+                self._take(entry)
+        data = entry.queue.popleft()
+        if entry.n_doubles == 0:
+            return ()
+        values = cdr.decode_stamped(data, entry.n_doubles)[2]
+        if not math.isfinite(sum(values)):
+            raise LockstepError('refused', f'{self.name}: {self._resolved(entry)} at t_k = '
+                                f'{k * self.dt_ns * 1e-9:.4f} s from {NODE_OF[entry.topic.producer]} carries a '
+                                f'non-finite value {values}', topic=self._resolved(entry), sample=k)
+        return values
+
+    def receive_pose(self, topic: str, k: int) -> Pose2:
+        """A planar pose input, decoded as MODEL.md §1 says."""
+        return pose_from_fields(self.receive(topic, k))
+
+    def receive_wrench(self, topic: str, k: int) -> Wrench2:
+        """A planar wrench input."""
+        return wrench_from_fields(self.receive(topic, k))
+
+    def _resolved(self, entry: _Input) -> str:
+        return entry.topic.resolve(self.node.get_namespace())
+
+    def _take(self, entry: _Input) -> int:
+        """Take what has arrived on one input, checking each stamp on arrival; returns how many."""
+        taken_count = 0
+        while (taken := entry.handle.take_message(entry.msg_class, True)) is not None:
+            data = taken[0]
+            stamp = cdr.stamp_of(data)
+            if stamp != entry.next_stamp:
+                expected = entry.next_stamp
+                kind = ('a duplicate of the last sample' if stamp == expected - self.dt_ns else
+                        'an out-of-order (older) sample' if stamp < expected else 'a gap (samples missing)')
+                raise LockstepError(
+                    'refused', f'{self.name}: refused {kind} on {self._resolved(entry)} from '
+                    f'{NODE_OF[entry.topic.producer]}: stamp {stamp * 1e-9:.4f} s where '
+                    f't_k = {expected * 1e-9:.4f} s was due', topic=self._resolved(entry),
+                    stamp_ns=stamp, expected_ns=expected)
+            entry.next_stamp = stamp + self.dt_ns
+            entry.queue.append(data)
+            taken_count += 1
+        return taken_count
+
+    def _check_signal(self) -> None:
+        if self.stop_signal is not None:
+            raise LockstepError('interrupted', f'{self.name}: stopped by {self.stop_signal}')
+
+    # -- the end -------------------------------------------------------------------------------
+
+    def finish(self) -> None:
+        """After the last sample: make sure every reader has every message, then end."""
+        self.flush()
+        deadline = Duration(seconds=self.params.ros.timeout)
+        for topic, pub in self._publishers.items():
+            if not pub.wait_for_all_acked(deadline):
+                self.log.warning(f'not every reader acknowledged {topic} within {self.params.ros.timeout} s')
+
+    def close(self, exit_code: int = EXIT_FAILED) -> None:
+        """Destroy the node and shut rclpy down; safe to call twice.
+
+        Fast DDS 2.14 can deadlock destroying a participant while peers vanish at the same
+        moment (seen here once in some ten runs, spinning in DomainParticipant::set_listener).
+        The status is written by then, so a watchdog ends the process if the teardown hangs.
+        """
+        if ok():
+            watchdog = threading.Timer(CLOSE_TIMEOUT_S, os._exit, (exit_code,))
+            watchdog.daemon = True
+            watchdog.start()
+            self.node.destroy_node()
+            rclpy.shutdown()
+            watchdog.cancel()
+
+
+def _never_called(_msg: object) -> None:  # the wait set takes the messages itself
+    raise AssertionError('subscriptions of a LockstepNode are read by its wait set')
+
+
+def msg_class(msgtype: str) -> Any:  # noqa: ANN401 - a generated message class
+    """The rclpy message class of a type name of `rths_common.topics`."""
+    if msgtype == POSE:
+        from geometry_msgs.msg import PoseStamped  # noqa: PLC0415 - message modules load slowly
+        return PoseStamped
+    if msgtype == WRENCH:
+        from geometry_msgs.msg import WrenchStamped  # noqa: PLC0415
+        return WrenchStamped
+    if msgtype == VECTOR:
+        from geometry_msgs.msg import Vector3Stamped  # noqa: PLC0415
+        return Vector3Stamped
+    from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+    return Clock
+
+
+def write_status(name: str, status: str, message: str, **details: object) -> None:
+    """<node>.status.json for the launcher, when it asked for one (RTHS_STATUS_DIR)."""
+    folder = os.environ.get(STATUS_DIR_ENV)
+    if folder:
+        record = {'node': name, 'status': status, 'message': message, **details}
+        (Path(folder) / f'{name}.status.json').write_text(json.dumps(record) + '\n', encoding='utf-8')
+
+
+def run_node(name: str, build: Callable[[list[str] | None], LockstepNode], args: list[str] | None = None) -> int:
+    """Construct a node, run its loop, report how it ended, end cleanly: the process exit code."""
+    node: LockstepNode | None = None
+    code = EXIT_FAILED
+    try:
+        node = build(args)
+        profile_dir = os.environ.get(PROFILE_DIR_ENV)
+        if profile_dir:
+            import cProfile  # noqa: PLC0415 - a development aid
+
+            cProfile.runctx('node.run()', globals(), {'node': node}, str(Path(profile_dir) / f'{name}.prof'))
+        else:
+            node.run()
+        node.finish()
+        node.report['cpu_s'] = time.process_time()
+        write_status(name, 'finished', f'{name}: all {node.samples} samples', last_sample=node.last_stamp,
+                     **node.report)
+        code = EXIT_FINISHED
+    except LockstepError as err:
+        print(str(err), file=sys.stderr, flush=True)
+        if node is not None:
+            node.flush()  # every sample computed before the stop reaches the bag
+        last = node.last_stamp if node is not None else -1
+        write_status(name, err.status, str(err), last_sample=last, **(node.report if node else {}), **err.details)
+        code = EXIT_INTERRUPTED if err.status == 'interrupted' else EXIT_FAILED
+    except Exception as err:
+        write_status(name, 'failed', f'{name}: {type(err).__name__}: {err}',
+                     last_sample=node.last_stamp if node is not None else -1)
+        raise
+    finally:
+        if node is not None:
+            node.close(code)
+    return code
