@@ -50,7 +50,7 @@ NODES = {'num_node': 'rths_num.num_node', 'transfer_node': 'rths_transfer.transf
 RECORDER = 'recorder'
 DOMAIN_LOCKS = Path(os.environ.get('RTHS_DOMAIN_LOCK_DIR', Path(tempfile.gettempdir()) / 'rths-domains'))
 MAX_DOMAIN_ID = 232  # Fast DDS's default port mapping ends here
-STOP_GRACE_S = 3.0
+STOP_GRACE_S = 8.0  # longer than a node's own teardown watchdog (rths_common.ros)
 RECORDER_NICE = 10
 """The recorder is off the loop's critical path: the scheduler should prefer the nodes."""
 LOGS = 'logs'
@@ -140,7 +140,7 @@ class Graph:
         handle = log.open('wb')
         proc = subprocess.Popen(list(command), env=self.env, stdout=subprocess.PIPE if stdout_pipe else handle,
                                 stderr=handle, stdin=subprocess.DEVNULL, cwd=self.out,
-                                preexec_fn=lambda: _die_with_parent(nice))  # noqa: PLW1509 - setsid, PDEATHSIG, nice
+                                preexec_fn=lambda: _die_with_parent(nice))  # noqa: PLW1509 - session and nice only
         handle.close()
         child = Child(name, proc, log)
         self.children[name] = child
@@ -205,11 +205,52 @@ def node_command(name: str, module: str, params_file: Path, namespace: str, repl
     return [sys.executable, '-m', module, *ros]
 
 
-def clean_shared_memory(env: dict[str, str]) -> None:
-    """Remove Fast DDS shared-memory files that processes which ended abnormally left in /dev/shm."""
+SHM = Path('/dev/shm')  # noqa: S108 - where Fast DDS keeps its shared memory, not a temporary file
+SHM_PREFIX = f'{SHM}/'
+
+
+def clean_shared_memory(env: dict[str, str]) -> list[str]:
+    """Remove Fast DDS shared-memory files that processes which ended abnormally left in /dev/shm.
+
+    ``fastdds shm clean`` removes the segments and ports it can prove dead by their lock files;
+    a killed process can also leave port files without one, which it ignores. Those are removed
+    here when no live process maps or holds them, looked at twice a moment apart (so that a port
+    another run's process is creating right now is left alone). Returns the names removed.
+    """
     fastdds = Path(sys.executable).parent / 'fastdds'
     if fastdds.exists():
         subprocess.run([str(fastdds), 'shm', 'clean'], env=env, capture_output=True, timeout=60, check=False)
+    if not SHM.is_dir():
+        return []
+    unused = {p.name for p in SHM.glob('fastrtps_*')} - _mapped_shm_files()
+    time.sleep(0.2)
+    unused -= _mapped_shm_files()
+    removed = []
+    for name in sorted(unused):
+        with contextlib.suppress(OSError):
+            (SHM / name).unlink()
+            removed.append(name)
+            (SHM / f'sem.{name}_mutex').unlink(missing_ok=True)
+    return removed
+
+
+def _mapped_shm_files() -> set[str]:
+    """Names of the /dev/shm files that some live process has mapped or open."""
+    names: set[str] = set()
+    for proc in Path('/proc').iterdir():
+        if not proc.name.isdigit():
+            continue
+        with contextlib.suppress(OSError):
+            for line in (proc / 'maps').read_text().splitlines():
+                if SHM_PREFIX in line:
+                    names.add(line.rsplit(SHM_PREFIX, 1)[1].split(' ')[0])
+        with contextlib.suppress(OSError):
+            for fd in (proc / 'fd').iterdir():
+                with contextlib.suppress(OSError):
+                    target = os.readlink(fd)
+                    if target.startswith(SHM_PREFIX):
+                        names.add(target.removeprefix(SHM_PREFIX))
+    return names
 
 
 def launch(params: Parameters, out: Path, *, scenario: str, storage: str, domain_id: int | None,
@@ -229,6 +270,7 @@ def launch(params: Parameters, out: Path, *, scenario: str, storage: str, domain
     stop = StopRequest()
     with domain(domain_id) as chosen, stop.installed():
         env = {**os.environ, 'ROS_DOMAIN_ID': str(chosen), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+               'RMW_FASTRTPS_PUBLICATION_MODE': os.environ.get('RMW_FASTRTPS_PUBLICATION_MODE', 'SYNCHRONOUS'),
                'ROS_LOG_DIR': str((out / LOGS / 'ros').resolve()), STATUS_DIR_ENV: str((out / LOGS).resolve()),
                'PYTHONUNBUFFERED': '1', 'RCUTILS_COLORIZED_OUTPUT': '0'}
         graph = Graph(out.resolve(), env, namespace)
@@ -247,19 +289,31 @@ def launch(params: Parameters, out: Path, *, scenario: str, storage: str, domain
 def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, storage: str,
          replace: dict[str, str], samples: int, dt: float, stop: StopRequest, progress: ProgressCallback | None,
          start: float) -> Fault | None:
+    for name, module in NODES.items():
+        graph.start(name, node_command(name, module, params_file, namespace, replace))
+    deadline = time.monotonic() + params.ros.startup_timeout
+    while not all((graph.out / LOGS / f'{name}.ready').exists() for name in NODES):  # the loop is connected
+        for name in NODES:
+            code = graph.children[name].proc.poll()
+            if code is not None:
+                return _fault_of(graph, name, code, graph.status(name), dt)
+        if time.monotonic() > deadline:
+            late = [n for n in NODES if not (graph.out / LOGS / f'{n}.ready').exists()]
+            return Fault(late[0], 'timeout', f'{", ".join(late)} did not connect to the loop within '
+                         f'{params.ros.startup_timeout} s')
+        if stop.requested:
+            return None
+        time.sleep(0.02)
     recorder = graph.start(RECORDER, [sys.executable, '-m', 'rths_bringup.recorder', '--out',
                                       str(graph.out / BAG_DIR), '--storage', storage, '--ros-args',
                                       '--params-file', str(params_file), '-r', f'__ns:={namespace}'],
                            stdout_pipe=True, nice=RECORDER_NICE)
-    deadline = time.monotonic() + params.ros.startup_timeout
     while not any(e.get('event') == 'ready' for e in graph.drain_events()):
         if recorder.proc.poll() is not None or time.monotonic() > deadline:
             return Fault(RECORDER, 'failed', f'the recorder did not start (see {recorder.log})')
         if stop.requested:
             return None
         time.sleep(0.02)
-    for name, module in NODES.items():
-        graph.start(name, node_command(name, module, params_file, namespace, replace))
     first_timeout: float | None = None
     finished_at: dict[str, float] = {}
     stall = Stall(params.ros.timeout + STALL_MARGIN_S)
@@ -392,7 +446,7 @@ def _summary(params: Parameters, graph: Graph, fault: Fault | None, stop: StopRe
         storage=storage, parameter_files=parameter_files, overrides=overrides,
         final_state=_final_state(graph.out / BAG_DIR, graph.namespace, params.run.dt) if samples else {},
         initial_state=initial,
-        extra={'domain_id': domain_id, 'messages_per_topic': graph.counts,
+        extra={'domain_id': domain_id, 'messages_per_topic': graph.counts, **_loop_timing(graph, simulated),
                'cpu_s': {**{n: (r or {}).get('cpu_s') for n, r in statuses.items()},
                          RECORDER: (graph.recorder_done or {}).get('cpu_s')},
                'fault': None if fault is None else fault.__dict__,
@@ -400,6 +454,15 @@ def _summary(params: Parameters, graph: Graph, fault: Fault | None, stop: StopRe
                                 'status': s['status'] if s else None, 'message': s['message'] if s else None}
                          for name, s in statuses.items()}},
         versions=versions())
+
+
+def _loop_timing(graph: Graph, simulated: float) -> dict[str, float]:
+    """Wall time from the first sample to the last at the recorder: the loop without start-up and teardown."""
+    done = graph.recorder_done or {}
+    first, last = done.get('first_at'), done.get('last_at')
+    if not first or not last or last <= first:
+        return {}
+    return {'loop_wall_time_s': last - first, 'loop_real_time_factor': simulated / (last - first)}
 
 
 def _final_state(bag: Path, namespace: str, dt: float) -> dict[str, Any]:

@@ -28,7 +28,7 @@ from rclpy.utilities import remove_ros_args
 from rths_bringup.bag import BagWriter
 from rths_common import cdr
 from rths_common.params import ParameterError
-from rths_common.ros import LOOP_QOS, WAIT_SLICE_NS, msg_class, ros_parameters
+from rths_common.ros import LOOP_QOS, WAIT_SLICE_NS, msg_class, prepare_environment, ros_parameters
 from rths_common.topics import TOPICS
 
 DRAIN_QUIET_S = 0.3
@@ -48,12 +48,27 @@ class Recorder:
 
     def __init__(self, node: Node, bag: BagWriter, samples: int) -> None:
         self.node, self.bag, self.samples = node, bag, samples
-        self.subscriptions = [(topic, node.create_subscription(msg_class(topic.msgtype), topic.name, _unused,
-                                                                LOOP_QOS, raw=True).handle) for topic in TOPICS]
+        self.subscription_objects = [node.create_subscription(msg_class(topic.msgtype), topic.name, _unused,
+                                                              LOOP_QOS, raw=True) for topic in TOPICS]
+        self.subscriptions = [(topic, sub.handle) for topic, sub in zip(TOPICS, self.subscription_objects,
+                                                                         strict=True)]
         self.classes = [msg_class(topic.msgtype) for topic in TOPICS]
         self.counts = {topic.name: 0 for topic in TOPICS}
         self.last = {topic.name: -1 for topic in TOPICS}
         self.wait_set = _rclpy.WaitSet(len(self.subscriptions), 0, 0, 0, 0, 0, node.context.handle)
+        self.first_at: float | None = None
+        """Wall time (s since the epoch) when the first message arrived, and the newest."""
+        self.last_at: float | None = None
+
+    def wait_for_publishers(self, timeout: float, stop: list[str]) -> None:
+        """Until every subscription has discovered its publisher: a reader drops samples of unknown writers."""
+        deadline = time.monotonic() + timeout
+        while any(sub.get_publisher_count() < 1 for sub in self.subscription_objects) and not stop:
+            if time.monotonic() > deadline:
+                missing = [t.resolve(self.node.get_namespace()) for t, sub in zip(
+                    TOPICS, self.subscription_objects, strict=True) if sub.get_publisher_count() < 1]
+                raise RuntimeError(f'recorder: no publisher of {", ".join(missing)} within {timeout} s')
+            time.sleep(0.005)
 
     @property
     def complete(self) -> bool:
@@ -81,6 +96,9 @@ class Recorder:
                 self.counts[topic.name] += 1
                 self.last[topic.name] = stamp
                 written += 1
+        if written:
+            self.last_at = time.time()
+            self.first_at = self.first_at or self.last_at
         return written
 
 
@@ -103,6 +121,7 @@ def main(argv: list[str] | None = None) -> None:
 
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, on_signal)
+    prepare_environment()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = Node('recorder', namespace='/rths', automatically_declare_parameters_from_overrides=True,
                 allow_undeclared_parameters=True)
@@ -116,12 +135,14 @@ def main(argv: list[str] | None = None) -> None:
     try:
         with BagWriter(options.out, options.storage, node.get_namespace()) as bag:
             recorder = Recorder(node, bag, params.run.steps + 1)
+            recorder.wait_for_publishers(params.ros.startup_timeout, stop)
             say('ready', namespace=node.get_namespace())
             next_report = time.monotonic()
             while not recorder.complete and not stop:
                 recorder.spin(WAIT_SLICE_NS)
                 if time.monotonic() >= next_report:
-                    say('progress', counts=recorder.counts, last=recorder.last)
+                    say('progress', counts=recorder.counts, last=recorder.last, first_at=recorder.first_at,
+                        last_at=recorder.last_at)
                     next_report = time.monotonic() + PROGRESS_EVERY_S
             if stop:
                 reason = f'stopped by {stop[0]}'
@@ -132,7 +153,7 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         if recorder is not None:
             say('done', reason=reason, counts=recorder.counts, last=recorder.last, messages=recorder.bag.count,
-                cpu_s=time.process_time())
+                first_at=recorder.first_at, last_at=recorder.last_at, cpu_s=time.process_time())
         node.destroy_node()
         rclpy.shutdown()
 

@@ -54,6 +54,10 @@ STATUS_DIR_ENV = 'RTHS_STATUS_DIR'
 PROFILE_DIR_ENV = 'RTHS_PROFILE_DIR'
 """If set, each node runs under cProfile and writes <node>.prof there (a development aid)."""
 CLOSE_TIMEOUT_S = 5.0
+STOP_ACK_S = 1.5
+"""After a fault, how long a node waits for its readers to acknowledge what it published."""
+FLUSH_CHUNK = 8
+"""Record-only messages published between two looks at the awaited input."""
 WAIT_SLICE_NS = 100_000_000
 """Longest single wait: signals are handled between slices."""
 EXIT_FINISHED, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
@@ -66,6 +70,21 @@ class LockstepError(RuntimeError):
         super().__init__(message)
         self.status = status
         self.details = details
+
+
+PROFILE_FILE = Path(__file__).with_name('fastdds_profile.xml')
+
+
+def prepare_environment() -> None:
+    """Defaults for every process of the bench that starts ROS, before rclpy.init.
+
+    Localhost-only discovery (never multicast out of the machine), synchronous publication
+    (the sample is handed to shared memory inside publish: one thread hop less per message,
+    measured 10-25 % faster here) and the bench's Fast DDS profile. Values already set win.
+    """
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('RMW_FASTRTPS_PUBLICATION_MODE', 'SYNCHRONOUS')
+    os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(PROFILE_FILE))
 
 
 def ros_parameters(node: Node) -> Parameters:
@@ -81,6 +100,7 @@ def ros_parameters(node: Node) -> Parameters:
 @dataclass
 class _Input:
     topic: Topic
+    subscription: Any
     handle: Any
     msg_class: Any
     queue: deque[bytes]
@@ -93,6 +113,7 @@ class LockstepNode:
 
     def __init__(self, name: str, role: str, inputs: Sequence[Topic], outputs: Sequence[Topic],
                  args: list[str] | None = None) -> None:
+        prepare_environment()
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         self.name, self.role = name, role
         self.node = Node(name, namespace='/rths', automatically_declare_parameters_from_overrides=True,
@@ -110,7 +131,6 @@ class LockstepNode:
         self.dt_ns, self.samples = run.dt_ns, run.steps + 1
         self.timeout_ns = round(self.params.ros.timeout * 1e9)
         self.startup_timeout_ns = round(self.params.ros.startup_timeout * 1e9)
-        self._started = False
         frame = self.params.ros.frame_id
         self._layouts = {t.name: cdr.StampedLayout(frame, cdr.DOUBLES[t.msgtype]) for t in outputs
                          if t.msgtype != CLOCK}
@@ -120,12 +140,13 @@ class LockstepNode:
         # topics no node of the loop reads go out in batches: one wake-up of the recorder per batch
         self._batched = {t.name for t in outputs if not t.consumers}
         self._batch_limit = self.params.ros.record_batch * max(len(self._batched), 1)
-        self._pending: list[tuple[Any, bytes]] = []
+        self._pending: deque[tuple[Any, bytes]] = deque()
+        self._draining = False
         self._inputs: dict[str, _Input] = {}
         for topic in inputs:
             cls = msg_class(topic.msgtype)
             sub = self.node.create_subscription(cls, topic.name, _never_called, LOOP_QOS, raw=True)
-            self._inputs[topic.name] = _Input(topic, sub.handle, cls, deque(), 0,
+            self._inputs[topic.name] = _Input(topic, sub, sub.handle, cls, deque(), 0,
                                               cdr.DOUBLES.get(topic.msgtype, 0))
         self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.node.context.handle)
         self.last_stamp = -1
@@ -142,40 +163,77 @@ class LockstepNode:
     # -- outputs -------------------------------------------------------------------------------
 
     def wait_for_readers(self) -> None:
-        """Block until every publisher has matched its consumers (and the recorder, unless told not to)."""
-        recorder = 1 if self.params.ros.wait_for_recorder else 0
+        """Block until every publisher has matched its consumers, then (unless told not to) the recorder.
+
+        Both directions of every match are awaited: a reader that has not yet discovered a
+        writer drops its samples. Between the two a marker file tells the launcher that the loop is connected: it starts
+        the recorder only then, so that every writer serves its loop readers before the
+        recorder (Fast DDS delivers in matching order; measured 20 % faster per step).
+        """
         deadline = time.monotonic_ns() + self.startup_timeout_ns
+        self._wait_for_counts(lambda topic: len(topic.consumers), deadline, '')
+        for entry in self._inputs.values():  # and the other way round: each input knows its producer
+            while entry.subscription.get_publisher_count() < 1:
+                self._check_signal()
+                if time.monotonic_ns() > deadline:
+                    raise LockstepError('timeout', f'{self.name}: no publisher of {self._resolved(entry)} '
+                                        f'({NODE_OF[entry.topic.producer]}) appeared within '
+                                        f'{self.params.ros.startup_timeout} s', topic=self._resolved(entry))
+                time.sleep(0.005)
+        folder = os.environ.get(STATUS_DIR_ENV)
+        if folder:
+            (Path(folder) / f'{self.name}.ready').touch()
+        if self.params.ros.wait_for_recorder:
+            self._wait_for_counts(lambda topic: len(topic.consumers) + 1, deadline, ' and the recorder')
+
+    def _wait_for_counts(self, wanted_of: Callable[[Topic], int], deadline: int, extra: str) -> None:
         for topic in TOPICS:
             if topic.name not in self._publishers:
                 continue
-            wanted = len(topic.consumers) + recorder
+            wanted = wanted_of(topic)
             while self._publishers[topic.name].get_subscription_count() < wanted:
                 self._check_signal()
                 if time.monotonic_ns() > deadline:
                     matched = self._publishers[topic.name].get_subscription_count()
+                    readers = ', '.join(NODE_OF[c] for c in topic.consumers) or 'no node'
                     raise LockstepError('timeout', f'{self.name}: {matched} of {wanted} readers of {topic.name} '
-                                        f'({", ".join(NODE_OF[c] for c in topic.consumers) or "none"}'
-                                        f'{" and the recorder" if recorder else ""}) appeared within '
-                                        f'{self.params.ros.startup_timeout} s', topic=topic.name)
+                                        f'({readers}{extra}) appeared within {self.params.ros.startup_timeout} s',
+                                        topic=topic.name)
                 time.sleep(0.005)
-        self._started = True
 
     def publish(self, topic: str, k: int, values: Sequence[float]) -> None:
         """The output of sample k on a Header + doubles topic: at once on a loop topic, batched on a record-only one."""
         data = self._layouts[topic].encode(k * self.dt_ns, values)
         if topic in self._batched:
             self._pending.append((self._raw[topic], data))
-            if len(self._pending) >= self._batch_limit:
-                self.flush()
         else:
             self._raw[topic].publish_raw(data)
         self.last_stamp = k
 
     def flush(self) -> None:
         """Publish what the record-only topics have gathered, in order."""
-        for handle, data in self._pending:
+        while self._pending:
+            handle, data = self._pending.popleft()
             handle.publish_raw(data)
-        self._pending.clear()
+
+    def _flush_while_idle(self, entry: _Input) -> None:
+        """Publish gathered record-only samples in bursts, while the awaited input has not arrived.
+
+        A burst keeps the recorder's receiving thread awake across its messages (one wake-up
+        instead of one per message); doing it only while the node would wait anyway keeps the
+        bursts off the loop's critical path.
+        """
+        if not self._draining and len(self._pending) < self._batch_limit:
+            return
+        self._draining = True
+        pending = self._pending
+        while pending:
+            for _ in range(min(FLUSH_CHUNK, len(pending))):
+                handle, data = pending.popleft()
+                handle.publish_raw(data)
+            if self._take(entry):
+                return
+        self._draining = False
 
     def publish_pose(self, topic: str, k: int, pose: Pose2) -> None:
         """A planar pose (MODEL.md §1)."""
@@ -186,7 +244,7 @@ class LockstepNode:
         self.publish(topic, k, wrench_to_fields(wrench))
 
     def publish_clock(self, k: int) -> None:
-        """/clock at t_k (a record-only topic: batched)."""
+        """/clock at t_k (a record-only topic: gathered, see `_flush_while_idle`)."""
         self._pending.append((self._raw['/clock'], cdr.encode_clock(k * self.dt_ns)))
 
     # -- inputs --------------------------------------------------------------------------------
@@ -199,6 +257,8 @@ class LockstepNode:
         """
         entry = self._inputs[topic]
         if not entry.queue and not self._take(entry):
+            self._flush_while_idle(entry)
+        if not entry.queue:
             timeout = self.timeout_ns if entry.next_stamp else self.startup_timeout_ns
             deadline = time.monotonic_ns() + timeout
             ws = self._wait_set
@@ -262,13 +322,15 @@ class LockstepNode:
 
     # -- the end -------------------------------------------------------------------------------
 
-    def finish(self) -> None:
-        """After the last sample: make sure every reader has every message, then end."""
+    def finish(self, timeout: float | None = None) -> None:
+        """Publish what is gathered and wait until every reader has every message (at most ``timeout`` s)."""
         self.flush()
-        deadline = Duration(seconds=self.params.ros.timeout)
+        limit = self.params.ros.timeout if timeout is None else timeout
+        deadline = time.monotonic() + limit
         for topic, pub in self._publishers.items():
-            if not pub.wait_for_all_acked(deadline):
-                self.log.warning(f'not every reader acknowledged {topic} within {self.params.ros.timeout} s')
+            left = max(deadline - time.monotonic(), 0.0)
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                self.log.warning(f'not every reader acknowledged {topic} within {limit} s')
 
     def close(self, exit_code: int = EXIT_FAILED) -> None:
         """Destroy the node and shut rclpy down; safe to call twice.
@@ -334,7 +396,7 @@ def run_node(name: str, build: Callable[[list[str] | None], LockstepNode], args:
     except LockstepError as err:
         print(str(err), file=sys.stderr, flush=True)
         if node is not None:
-            node.flush()  # every sample computed before the stop reaches the bag
+            node.finish(STOP_ACK_S)  # every sample computed before the stop reaches the bag
         last = node.last_stamp if node is not None else -1
         write_status(name, err.status, str(err), last_sample=last, **(node.report if node else {}), **err.details)
         code = EXIT_INTERRUPTED if err.status == 'interrupted' else EXIT_FAILED

@@ -1,0 +1,132 @@
+"""Distributed loop speed against rclpy's raw hop latency, measured in one run on this machine.
+
+1. The raw one-way hop: two processes ping-pong a PoseStamped, serialised (struct-packed CDR,
+   raw subscriptions, a hand-built wait set: the fastest rclpy path), with the loop's QoS;
+   one-way = round trip / 2, median over --round-trips.
+2. The npc scenario through the four node processes with its recording (`rths run`): wall
+   time per simulated step from the first sample to the last at the recorder (start-up and
+   teardown excluded; they are printed too).
+
+Targets (issue 3): real-time factor >= 0.25, a step costing at most 3 raw hops; goal: real time.
+
+    .venv/bin/python bench/loop.py [--round-trips 3000] [--scenario npc]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PAIR_DOMAIN = 231
+LOOP_DOMAIN = 230
+
+
+def peer(role: str, round_trips: int) -> None:
+    """One side of the ping-pong (run in its own process)."""
+    import rclpy  # noqa: PLC0415 - only in the peer processes
+    from geometry_msgs.msg import PoseStamped  # noqa: PLC0415
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy  # noqa: PLC0415
+    from rclpy.node import Node  # noqa: PLC0415
+    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+
+    from rths_common import cdr  # noqa: PLC0415
+    from rths_common.ros import LOOP_QOS, prepare_environment  # noqa: PLC0415
+
+    prepare_environment()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = Node(f'bench_{role}')
+    out_topic, in_topic = ('ping', 'pong') if role == 'ping' else ('pong', 'ping')
+    pub = node.create_publisher(PoseStamped, out_topic, LOOP_QOS)
+    sub = node.create_subscription(PoseStamped, in_topic, lambda _m: None, LOOP_QOS, raw=True)
+    ws = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
+    layout = cdr.StampedLayout('world', 7)
+    while pub.get_subscription_count() < 1 or sub.get_publisher_count() < 1:
+        time.sleep(0.01)
+    time.sleep(0.5)
+
+    def receive() -> int:
+        while True:
+            taken = sub.handle.take_message(PoseStamped, True)
+            if taken is not None:
+                return cdr.stamp_of(taken[0])
+            ws.clear_entities()
+            ws.add_subscription(sub.handle)
+            ws.wait(1_000_000_000)
+
+    warm, times = 200, []
+    for i in range(warm + round_trips):
+        if role == 'ping':
+            start = time.perf_counter_ns()
+            pub.handle.publish_raw(layout.encode(i, (0.0,) * 7))
+            assert receive() == i
+            if i >= warm:
+                times.append(time.perf_counter_ns() - start)
+        else:
+            k = receive()
+            pub.handle.publish_raw(layout.encode(k, (0.0,) * 7))
+    if role == 'ping':
+        print(json.dumps({'hop_us': [t / 2e3 for t in times]}), flush=True)
+    pub.wait_for_all_acked()
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def raw_hop(round_trips: int) -> list[float]:
+    """One-way hop latencies (µs) of the ping-pong."""
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(PAIR_DOMAIN), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    pong = subprocess.Popen([sys.executable, __file__, '--peer', 'pong', '--round-trips', str(round_trips)], env=env)
+    ping = subprocess.run([sys.executable, __file__, '--peer', 'ping', '--round-trips', str(round_trips)], env=env,
+                          capture_output=True, text=True, timeout=600, check=True)
+    pong.wait(timeout=60)
+    return list(json.loads(ping.stdout.strip().splitlines()[-1])['hop_us'])
+
+
+def loop(scenario: str) -> dict[str, float]:
+    """The distributed run's figures from its summary."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / scenario
+        subprocess.run([sys.executable, '-m', 'rths_bringup', 'run', '-s', scenario, '-o', str(out), '--domain-id',
+                        str(LOOP_DOMAIN)], cwd=ROOT, check=True, capture_output=True, timeout=1800)
+        summary = json.loads((out / 'summary.json').read_text())
+    assert summary['finished'], summary['reason']
+    steps = summary['samples'] - 1
+    return {'steps': steps, 'loop_s': summary['extra']['loop_wall_time_s'], 'run_s': summary['wall_time_s'],
+            'simulated_s': steps * 1e-4, 'cpu_s': sum(v for v in summary['extra']['cpu_s'].values() if v)}
+
+
+def main() -> None:
+    """Print the hop, the step, their ratio and the real-time factors."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--round-trips', type=int, default=3000)
+    parser.add_argument('--scenario', default='npc')
+    parser.add_argument('--peer', choices=['ping', 'pong'], help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.peer:
+        peer(args.peer, args.round_trips)
+        return
+    hops = raw_hop(args.round_trips)
+    hop = statistics.median(hops)
+    figures = loop(args.scenario)
+    step_us = figures['loop_s'] / figures['steps'] * 1e6
+    rtf_loop = figures['simulated_s'] / figures['loop_s']
+    rtf_run = figures['simulated_s'] / figures['run_s']
+    print(f'raw one-way hop (rclpy, raw CDR, wait set): median {hop:.1f} us, mean {statistics.mean(hops):.1f} us, '
+          f'p90 {sorted(hops)[int(0.9 * len(hops))]:.1f} us over {len(hops)} round trips')
+    print(f'distributed {args.scenario} loop with recording: {figures["steps"]} steps in {figures["loop_s"]:.2f} s '
+          f'= {step_us:.1f} us per step ({figures["run_s"]:.2f} s with start-up and teardown); '
+          f'CPU of the five processes {figures["cpu_s"]:.1f} s')
+    print(f'step / raw hop = {step_us / hop:.2f} hops (target <= 3: {"met" if step_us <= 3 * hop else "NOT met"})')
+    print(f'real-time factor: loop {rtf_loop:.3f}, whole run {rtf_run:.3f} '
+          f'(target >= 0.25: {"met" if rtf_loop >= 0.25 else "NOT met"}; goal 1.0)')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,21 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!-- Fast DDS settings of the bench's nodes, recorder and replay (loaded through
+     FASTRTPS_DEFAULT_PROFILES_FILE unless that is set already). rmw_fastrtps applies the
+     ROS QoS (reliable, keep-all, volatile) on top; these are the settings ROS QoS cannot say. -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <data_writer profile_name="rths_writer" is_default_profile="true">
+    <qos>
+      <reliability>
+        <kind>RELIABLE</kind>
+        <!-- keep-all: a writer whose readers lag blocks instead of dropping; wait this long
+             before failing (Fast DDS' default is 100 ms) -->
+        <max_blocking_time><sec>10</sec><nanosec>0</nanosec></max_blocking_time>
+      </reliability>
+    </qos>
+    <times>
+      <!-- acknowledgements every 20 ms instead of 3 s: histories stay short and the final
+           wait for acknowledgement takes milliseconds -->
+      <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
+</profiles>

@@ -1,0 +1,249 @@
+"""The distributed loop (issue: four ROS 2 nodes, a recorder and a launcher): determinism and faults.
+
+Every test starts `rths run` on its own ROS_DOMAIN_ID and checks that it ends every process it
+started and leaves no Fast DDS shared-memory file behind.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, STUDY
+from rosbags.rosbag2 import Reader
+
+from rths_bringup.compare import compare_bags
+from rths_common import cdr
+
+pytestmark = pytest.mark.ros
+RTHS = [sys.executable, '-m', 'rths_bringup']
+FAULTY = [sys.executable, str(ROOT / 'tests' / 'faulty_nodes.py')]
+DOMAINS = itertools.count(150 + os.getpid() % 20 * 4)
+
+
+def shm_files() -> set[str]:
+    return {p.name for p in Path('/dev/shm').iterdir() if 'fastrtps' in p.name}
+
+
+def processes_of(out: Path) -> list[str]:
+    """Command lines of live processes that belong to the run in ``out``."""
+    found = []
+    for proc in Path('/proc').iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            cmdline = (proc / 'cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
+        except OSError:
+            continue
+        if str(out) in cmdline:
+            found.append(cmdline)
+    return found
+
+
+@pytest.fixture
+def clean_machine() -> Iterator[None]:
+    """After the test: no process of its runs, no new Fast DDS shared-memory file."""
+    before = shm_files()
+    yield
+    deadline = time.monotonic() + 10
+    while shm_files() - before and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not shm_files() - before, f'left in /dev/shm: {shm_files() - before}'
+
+
+def rths_run(out: Path, scenario: str, *options: str) -> list[str]:
+    return [*RTHS, 'run', '--scenario', scenario, '--out', str(out), '--domain-id', str(next(DOMAINS)), *options]
+
+
+def finish(command: list[str], timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=timeout, check=False)
+
+
+def summary_of(out: Path) -> dict:
+    return json.loads((out / 'summary.json').read_text())
+
+
+def messages(bag: Path) -> dict[str, list[bytes]]:
+    with Reader(bag) as reader:
+        out: dict[str, list[bytes]] = {c.topic: [] for c in reader.connections}
+        for conn, _, raw in reader.messages():
+            out[conn.topic].append(bytes(raw))
+    return out
+
+
+def assert_prefix_of_reference(out: Path, reference: Path) -> dict[str, int]:
+    """Every topic of the run's bag holds the reference bag's first messages, unchanged and in order."""
+    got, want = messages(out / 'bag'), messages(reference / 'bag')
+    assert set(got) == set(want)
+    for topic, raws in got.items():
+        assert raws == want[topic][:len(raws)], topic
+        stamps = [cdr.stamp_of(r) for r in raws]
+        assert stamps == [k * 100_000 for k in range(len(raws))], topic  # complete up to its last sample
+    return {topic: len(raws) for topic, raws in got.items()}
+
+
+@pytest.mark.parametrize('scenario', STUDY)
+def test_distributed_bag_equals_the_in_process_bag(scenario, study_dir, tmp_path, clean_machine):
+    out = tmp_path / scenario
+    done = finish(rths_run(out, scenario))
+    assert done.returncode == 0, done.stderr[-2000:]
+    summary = summary_of(out)
+    assert summary['engine'] == 'distributed' and summary['status'] == 'finished'
+    assert summary['samples'] == 40001
+    result = compare_bags(out, study_dir / scenario)
+    assert result.identical, result.differences
+    assert result.messages == 40001 * 11
+    assert sorted(p.name for p in (out / 'logs').glob('*.log')) == [
+        'exp_node.log', 'npc_node.log', 'num_node.log', 'recorder.log', 'transfer_node.log']
+    assert summary['initial_state']['preloads']['f_0y'] == pytest.approx(98.1, rel=1e-12)
+    assert not processes_of(out)
+
+
+SHORT = ('--set', 'run.t_stop=1.0', '--set', 'ros.timeout=2.0')
+
+
+@pytest.fixture(scope='module')
+def short_reference(tmp_path_factory) -> Path:
+    """The in-process run of the fault tests' scenario, to check what the faulty runs recorded."""
+    out = tmp_path_factory.mktemp('short') / 'sim'
+    done = finish([*RTHS, 'sim', '--scenario', 'npc', '--out', str(out), '--set', 'run.t_stop=1.0'])
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def start(out: Path, *options: str) -> subprocess.Popen[str]:
+    return subprocess.Popen(rths_run(out, 'npc', *SHORT, *options), cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def wait_until_running(out: Path, proc: subprocess.Popen[str], megabytes: float = 1.5) -> None:
+    """Until the recorder has written some thousand samples (the bag's first chunks)."""
+    bag = out / 'bag' / 'bag.mcap'
+    deadline = time.monotonic() + 120
+    while not bag.exists() or bag.stat().st_size < megabytes * 2**20:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+
+
+def pid_of(out: Path, module: str) -> int:
+    for proc in Path('/proc').iterdir():
+        if proc.name.isdigit():
+            try:
+                cmdline = (proc / 'cmdline').read_bytes().decode(errors='replace')
+            except OSError:
+                continue
+            if module in cmdline and str(out) in cmdline:
+                return int(proc.name)
+    raise AssertionError(f'no {module} of {out}')
+
+
+def ended(proc: subprocess.Popen[str], timeout: float = 60) -> tuple[int, str]:
+    _, stderr = proc.communicate(timeout=timeout)
+    return proc.returncode, stderr
+
+
+@pytest.mark.parametrize('node', ['num_node', 'transfer_node', 'exp_node', 'npc_node'])
+def test_a_killed_node_ends_the_run_with_a_valid_bag(node, tmp_path, short_reference, clean_machine):
+    out = tmp_path / node
+    proc = start(out)
+    wait_until_running(out, proc)
+    module = {'num_node': 'rths_num', 'transfer_node': 'rths_transfer', 'exp_node': 'rths_exp',
+              'npc_node': 'rths_npc'}[node]
+    killed_at = time.monotonic()
+    os.kill(pid_of(out, f'{module}.{node}'), signal.SIGKILL)
+    code, _ = ended(proc)
+    assert time.monotonic() - killed_at < 15  # the others are stopped within seconds
+    assert code == 1
+    summary = summary_of(out)
+    assert summary['status'] == 'failed'
+    assert summary['reason'].startswith(f'{node} died: {node} was killed by SIGKILL')
+    last_t = summary['extra']['fault']['last_t']
+    assert 0.05 < last_t < 1.0
+    counts = assert_prefix_of_reference(out, short_reference)
+    assert min(counts.values()) >= 500
+    assert not processes_of(out)
+
+
+def test_a_hanging_node_is_named_and_the_run_stops(tmp_path, short_reference, clean_machine):
+    out = tmp_path / 'hang'
+    proc = start(out)
+    wait_until_running(out, proc)
+    os.kill(pid_of(out, 'rths_transfer.transfer_node'), signal.SIGSTOP)
+    stopped_at = time.monotonic()
+    code, _ = ended(proc)
+    assert time.monotonic() - stopped_at < 15
+    assert code == 1
+    summary = summary_of(out)
+    assert summary['reason'].startswith('transfer_node hung: transfer_node stopped publishing')
+    assert 'exp_node: no /rths/ip/actual from transfer_node for t_k = ' in summary['reason']
+    assert_prefix_of_reference(out, short_reference)
+    assert not processes_of(out)
+
+
+@pytest.mark.parametrize(('fault', 'node', 'expected'), [
+    ('exp-nan', 'exp_node', 'npc_node: /rths/wrench/measured at t_k = 0.0300 s from exp_node carries a non-finite'),
+    ('transfer-duplicate', 'transfer_node',
+     'refused a duplicate of the last sample on /rths/ip/actual from transfer_node: stamp 0.0300 s where '
+     't_k = 0.0301 s was due'),
+    ('transfer-out-of-order', 'transfer_node',
+     'refused an out-of-order (older) sample on /rths/ip/actual from transfer_node: stamp 0.0295 s where '
+     't_k = 0.0301 s was due'),
+])
+def test_bad_input_is_refused(fault, node, expected, tmp_path, short_reference, clean_machine):
+    out = tmp_path / fault
+    proc = start(out, '--node', f'{node}={" ".join(FAULTY)} {fault} 300')
+    code, _ = ended(proc, timeout=120)
+    assert code == 1
+    summary = summary_of(out)
+    assert summary['status'] == 'failed'
+    assert expected in summary['reason']
+    assert ' refused: ' in summary['reason']
+    counts = assert_prefix_of_reference_allowing_the_fault(out, short_reference, fault)
+    assert min(counts.values()) >= 290
+    assert not processes_of(out)
+
+
+def assert_prefix_of_reference_allowing_the_fault(out: Path, reference: Path, fault: str) -> dict[str, int]:
+    """What was recorded equals the engine's run, except the injected message itself."""
+    got, want = messages(out / 'bag'), messages(reference / 'bag')
+    counts = {}
+    for topic, recorded in got.items():
+        raws = recorded
+        if fault.startswith('transfer') and topic == '/rths/ip/actual':
+            samples = [cdr.stamp_of(r) // 100_000 for r in raws]  # the bag is in time order
+            injected = 300 if fault == 'transfer-duplicate' else 295
+            assert samples[:302] == sorted([*range(301), injected])  # the injected message is on the wire
+            assert raws[injected] == raws[injected + 1]  # a copy of an earlier sample
+            raws = raws[:injected] + raws[injected + 1:301]
+        if fault == 'exp-nan' and topic == '/rths/wrench/measured':
+            moment = cdr.decode_stamped(raws[300], 6)[2][5]
+            assert math.isnan(moment)  # recorded as it was sent
+            raws = raws[:300]
+        assert raws == want[topic][:len(raws)], topic
+        counts[topic] = len(raws)
+    return counts
+
+
+def test_ctrl_c_stops_every_process_and_keeps_the_bag(tmp_path, short_reference, clean_machine):
+    out = tmp_path / 'ctrl-c'
+    proc = start(out)
+    wait_until_running(out, proc)
+    proc.send_signal(signal.SIGINT)
+    code, _ = ended(proc)
+    assert code == 1
+    summary = summary_of(out)
+    assert summary['status'] == 'interrupted'
+    assert summary['reason'].startswith('stopped by SIGINT after ')
+    counts = assert_prefix_of_reference(out, short_reference)
+    assert min(counts.values()) == summary['samples'] > 500
+    assert not processes_of(out)
