@@ -34,7 +34,7 @@ def test_1_reference_contact_timeline(findings, study):
     assert 1.14 <= n['toe_down_s'] <= 1.16
     assert 3.4 <= n['lift_off_s'] <= 3.6
     timeline = contact_timeline(study['reference'])
-    assert timeline.heel_touchdowns > 1 and timeline.toe_touchdowns > 1  # chatter at touchdown (§5)
+    assert timeline.heel.touchdowns > 1 and timeline.toe.touchdowns > 1  # chatter at touchdown (§5)
     assert findings[1].holds
 
 

@@ -7,13 +7,20 @@ leaves a valid bag holding every sample written before the stop.
 
 from __future__ import annotations
 
+import io
+import struct
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Literal
 
+import lz4.frame
 import numpy as np
 import numpy.typing as npt
+import zstandard
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import Channel, Schema
 from rosbags.interfaces import Connection, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
@@ -106,29 +113,146 @@ def open_reader(path: Path) -> Reader:
     return Reader(path)
 
 
-def read_topics(path: Path, required: Iterable[str], optional: Iterable[str] = ()) -> dict[
-        str, tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]]:
-    """Stamps (ns, from the headers) and message doubles of absolute topic names; optional ones if present."""
+Raws = dict[str, list[bytes | memoryview]]
+
+
+Signals = dict[str, tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]]
+
+
+def read_topics(path: Path, required: Iterable[str], optional: Iterable[str] = ()) -> tuple[Signals, str | None]:
+    """Stamps (ns, from the headers) and doubles of absolute topic names, and a note if the file ends early.
+
+    Optional topics are read where the bag has them.
+    """
+    raws, types, truncated = read_raw(path, required, optional)
+    return decode_topics(path, raws, types), truncated
+
+
+def read_raw(path: Path, required: Iterable[str], optional: Iterable[str] = ()) -> tuple[Raws, dict[str, str],
+                                                                                          str | None]:
+    """Serialised messages per topic (in file order), their types, and a note if the file is truncated.
+
+    MCAP files are read chunk by chunk with the `mcap` library and their message records parsed
+    directly (some ten times faster than per-message reading); a file cut short is read up to
+    where it ends. sqlite3 bags are read with `rosbags`.
+    """
     needed = list(required)
-    with open_reader(path) as reader:
-        available = {c.topic: c.msgtype for c in reader.connections}
-        missing = [name for name in needed if name not in available]
-        if missing:
-            raise BagError(f'{path}: the bag lacks topic(s) {", ".join(missing)} '
-                           f'(it has {", ".join(sorted(available)) or "none"})')
-        wanted = needed + [name for name in optional if name in available]
-        raws: dict[str, list[bytes | memoryview]] = {name: [] for name in wanted}
-        conns = [c for c in reader.connections if c.topic in raws]
-        for conn, _, raw in reader.messages(connections=conns):
-            raws[conn.topic].append(raw)
-    out: dict[str, tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]] = {}
-    for name in wanted:
-        msgtype = available[name]
+    folder = path / 'bag' if (path / 'bag').is_dir() else path
+    files = sorted(folder.glob('*.mcap'))
+    if files:
+        raws, types, truncated = _read_mcap(files, set(needed) | set(optional))
+    else:
+        with open_reader(path) as reader:
+            types = {c.topic: c.msgtype for c in reader.connections}
+            raws = {name: [] for name in types if name in set(needed) | set(optional)}
+            for conn, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic in raws]):
+                raws[conn.topic].append(raw)
+        truncated = None
+    missing = [name for name in needed if name not in types]
+    if missing:
+        raise BagError(f'{path}: the bag lacks topic(s) {", ".join(missing)} '
+                       f'(it has {", ".join(sorted(types)) or "none"})')
+    return raws, types, truncated
+
+
+_MESSAGE = struct.Struct('<HIQQ')  # channel id, sequence, log time, publish time
+
+
+_MAGIC = b'\x89MCAP0\r\n'
+_CHUNK_TIMES = struct.Struct('<QQQI')  # start, end, uncompressed size, crc
+
+
+def _read_mcap(files: list[Path], wanted: set[str]) -> tuple[Raws, dict[str, str], str | None]:
+    """Top-level MCAP records of each file: schemas, channels and chunks (indexes and summary skipped)."""
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple[str, int]] = {}
+    raws: Raws = {}
+    truncated = None
+    for file in files:
+        data = file.read_bytes()
+        if not data.startswith(_MAGIC):
+            raise BagError(f'{file}: not an MCAP file')
+        i, end = len(_MAGIC), len(data)
+        while i < end:
+            if i + 9 > end or i + 9 + int.from_bytes(data[i + 1:i + 9], 'little') > end:
+                truncated = f'{file.name} ends inside a record at byte {i}: read up to the last whole chunk'
+                break
+            opcode, length = data[i], int.from_bytes(data[i + 1:i + 9], 'little')
+            body = i + 9
+            if opcode == Opcode.CHUNK:
+                size = _CHUNK_TIMES.unpack_from(data, body)[2]
+                name_length = int.from_bytes(data[body + 28:body + 32], 'little')
+                compression = data[body + 32:body + 32 + name_length].decode()
+                start = body + 32 + name_length + 8
+                _parse_chunk(_chunk_bytes(compression, data[start:body + length], size), schemas, channels, raws,
+                             wanted)
+            elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+                _read_definition(opcode, data[body:body + length], schemas, channels, raws, wanted)
+            elif opcode == Opcode.FOOTER:
+                break
+            i = body + length
+    types = {topic: schemas.get(schema, '') for topic, schema in channels.values()}
+    return raws, types, truncated
+
+
+def _read_definition(opcode: int, body: bytes, schemas: dict[int, str], channels: dict[int, tuple[str, int]],
+                     raws: Raws, wanted: set[str]) -> None:
+    record_type = Schema if opcode == Opcode.SCHEMA else Channel
+    _note(record_type.read(ReadDataStream(io.BytesIO(body))), schemas, channels, raws, wanted)
+
+
+def _note(record: object, schemas: dict[int, str], channels: dict[int, tuple[str, int]], raws: Raws,
+          wanted: set[str]) -> None:
+    if isinstance(record, Schema):
+        schemas[record.id] = record.name
+    elif isinstance(record, Channel):
+        channels[record.id] = (record.topic, record.schema_id)
+        if record.topic in wanted:
+            raws.setdefault(record.topic, [])
+
+
+def _chunk_bytes(compression: str, data: bytes, size: int) -> bytes:
+    if compression == 'zstd':
+        return bytes(zstandard.decompress(data, size))
+    if compression == 'lz4':
+        return bytes(lz4.frame.decompress(data))
+    if compression:
+        raise BagError(f'unsupported MCAP chunk compression {compression!r}')
+    return data
+
+
+def _parse_chunk(data: bytes, schemas: dict[int, str], channels: dict[int, tuple[str, int]], raws: Raws,
+                 wanted: set[str]) -> None:
+    view, end, i = memoryview(data), len(data), 0
+    unpack = _MESSAGE.unpack_from
+    topic_of = {cid: raws[topic] for cid, (topic, _) in channels.items() if topic in raws}
+    while i < end:
+        opcode, length = data[i], int.from_bytes(data[i + 1:i + 9], 'little')
+        body = i + 9
+        if opcode == Opcode.MESSAGE:
+            target = topic_of.get(unpack(data, body)[0])
+            if target is not None:
+                target.append(view[body + _MESSAGE.size:body + length])
+        elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+            _read_definition(opcode, data[body:body + length], schemas, channels, raws, wanted)
+            topic_of = {cid: raws[topic] for cid, (topic, _) in channels.items() if topic in raws}
+        i = body + length
+
+
+def decode_topics(path: Path, raws: Raws, types: dict[str, str]) -> Signals:
+    """Stamps and doubles per topic from serialised messages (sorted by stamp if a writer was not)."""
+    out: Signals = {}
+    for name, messages in raws.items():
+        msgtype = types[name]
         if msgtype == CLOCK:
-            stamps = np.array([cdr.stamp_of(r) for r in raws[name]], dtype=np.int64)
-            out[name] = (stamps, np.zeros((len(stamps), 0)))
+            stamps = np.array([cdr.stamp_of(r) for r in messages], dtype=np.int64)
+            values = np.zeros((len(stamps), 0))
         elif msgtype in cdr.DOUBLES:
-            out[name] = cdr.decode_many(raws[name], cdr.DOUBLES[msgtype])
+            stamps, values = cdr.decode_many(messages, cdr.DOUBLES[msgtype])
         else:
             raise BagError(f'{path}: topic {name} has type {msgtype}, not one the bench reads')
+        if len(stamps) > 1 and np.any(np.diff(stamps) < 0):
+            order = np.argsort(stamps, kind='stable')
+            stamps, values = stamps[order], values[order]
+        out[name] = (stamps, values)
     return out

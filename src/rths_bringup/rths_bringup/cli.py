@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import os
+import shutil
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -10,11 +13,17 @@ from typing import Any, TypeVar
 import click
 
 from rths_bringup import config
+from rths_bringup.analysis import analyze as analyze_run
+from rths_bringup.bag import BagError
 from rths_bringup.compare import compare_bags
+from rths_bringup.findings import decide
 from rths_bringup.launcher import NODES, LaunchError, launch
 from rths_bringup.progress import console, sample_progress
+from rths_bringup.report import REFERENCE_OF, print_analysis, write_report
+from rths_bringup.rundata import RunData, load_run
 from rths_bringup.runs import RunDirError, Summary, create_run_dir, simulate
 from rths_common.params import SCHEMA, ParameterError, Parameters, to_yaml
+from rths_common.params import load as load_parameters
 
 F = TypeVar('F', bound=Callable[..., Any])
 
@@ -151,6 +160,73 @@ def run_one(params: Parameters, files: list[Path], scenario: str, overrides: lis
     return summary
 
 
+def load(path: Path, namespace: str, params_file: Path | None) -> RunData:
+    """A run (or any rosbag2 bag with the loop's topics), refusing clearly what cannot be read."""
+    try:
+        run = load_run(path, namespace)
+    except (BagError, OSError) as err:
+        raise UsageFailure(str(err)) from err
+    if run.params is None and params_file is not None:
+        try:
+            run.params = load_parameters([params_file])
+        except ParameterError as err:
+            raise UsageFailure(str(err)) from err
+    if run.truncated:
+        console.print(f'[yellow]{run.name}: {run.truncated}[/]')
+    return run
+
+
+@main.command()
+@click.argument('run_path', metavar='RUN', type=click.Path(path_type=Path, exists=True, file_okay=False))
+@click.option('--reference', '-r', type=click.Path(path_type=Path, exists=True, file_okay=False),
+              help='a reference run with the same parameters (ideal transfer system, no NPC)')
+@click.option('--json', 'as_json', is_flag=True, help='print everything as JSON')
+@click.option('--namespace', default='/rths', show_default=True, help='namespace of the topics in the bag')
+@click.option('--params', 'params_file', type=click.Path(path_type=Path, dir_okay=False),
+              help='parameter file for a bag without params.yaml beside it (needed for the contact timeline)')
+def analyze(run_path: Path, reference: Path | None, as_json: bool, namespace: str, params_file: Path | None) -> None:
+    """The RTHS measures of a run: errors, delay, energies, oscillation, contact timeline."""
+    run = load(run_path, namespace, params_file)
+    ref = load(reference, namespace, params_file) if reference else None
+    try:
+        result = analyze_run(run, ref)
+    except ValueError as err:
+        raise UsageFailure(str(err)) from err
+    if as_json:
+        click.echo(json.dumps(result.to_dict(), indent=2))
+    else:
+        print_analysis(result)
+
+
+@main.command()
+@click.argument('run_path', metavar='RUN', type=click.Path(path_type=Path, exists=True, file_okay=False))
+@click.option('--rate', '-r', type=float, default=1.0, show_default=True,
+              help='pace relative to the recorded simulated time; 0: as fast as possible')
+@click.option('--topics', '-t', multiple=True, help='absolute topic name to replay (repeatable; default: all)')
+@click.option('--domain-id', type=int, help='ROS_DOMAIN_ID to publish on (default: the environment\'s)')
+@click.option('--namespace', default='/rths', show_default=True)
+@click.option('--wait-subscribers', type=int, default=0, show_default=True,
+              help='wait until every topic has this many subscribers before starting')
+def replay(run_path: Path, rate: float, topics: tuple[str, ...], domain_id: int | None, namespace: str,
+           wait_subscribers: int) -> None:
+    """Republish a recorded run on ROS 2 with /clock, at its recorded pace scaled by RATE."""
+    from rths_bringup.replay import replay as replay_run  # noqa: PLC0415 - loads rclpy
+
+    if rate < 0:
+        raise UsageFailure(f'--rate {rate}: must be 0 (as fast as possible) or positive')
+    if domain_id is not None:
+        os.environ['ROS_DOMAIN_ID'] = str(domain_id)
+    try:
+        result = replay_run(run_path, rate=rate, topics=list(topics) or None, wait_subscribers=wait_subscribers,
+                            namespace=namespace)
+    except BagError as err:
+        raise UsageFailure(str(err)) from err
+    console.print(f'replayed {result.messages} messages on {len(result.topics)} topics '
+                  f'({result.simulated_s:.3f} s simulated) in {result.wall_s:.2f} s'
+                  + (f'; stopped by {result.stopped}' if result.stopped else ''))
+    sys.exit(1 if result.stopped else 0)
+
+
 @main.command()
 @click.argument('run_a', type=click.Path(path_type=Path, exists=True, file_okay=False))
 @click.argument('run_b', type=click.Path(path_type=Path, exists=True, file_okay=False))
@@ -182,8 +258,30 @@ def params(scenario: str | None, params_files: tuple[Path, ...], overrides: tupl
 
 
 @main.command()
+@click.argument('run_paths', metavar='RUN...', nargs=-1, required=True,
+                type=click.Path(path_type=Path, exists=True, file_okay=False))
+@click.option('--out', '-o', required=True, type=click.Path(path_type=Path, file_okay=False), help='folder for figures')
+@click.option('--reference', '-r', type=click.Path(path_type=Path, exists=True, file_okay=False),
+              help='reference run for the reference-error figure')
+@click.option('--format', 'fmt', type=click.Choice(['png', 'svg']), default='png', show_default=True)
+@click.option('--namespace', default='/rths', show_default=True)
+@click.option('--params', 'params_file', type=click.Path(path_type=Path, dir_okay=False),
+              help='parameter file for bags without params.yaml (contact-point heights)')
+def plot(run_paths: tuple[Path, ...], out: Path, reference: Path | None, fmt: str, namespace: str,
+         params_file: Path | None) -> None:
+    """The study's figures (Fig. 5.3-5.6, ground reaction, NPC) for any set of runs, one line each."""
+    from rths_bringup.plots import plot_runs  # noqa: PLC0415 - matplotlib loads slowly
+
+    runs = [load(path, namespace, params_file) for path in run_paths]
+    ref = load(reference, namespace, params_file) if reference else None
+    written = plot_runs(runs, out, fmt, reference=ref,  # type: ignore[arg-type]
+                        progress=lambda name: console.print(f'  {name}'))
+    console.print(f'[green]{len(written)} figures[/] in {out}')
+
+
+@main.command()
 @click.option('--out', '-o', type=click.Path(path_type=Path, file_okay=False), default=Path('runs/paper'),
-              show_default=True, help='folder for the runs')
+              show_default=True, help='folder for the runs, figures and the report')
 @click.option('--scenarios', 'names', default=','.join(STUDY_SCENARIOS), show_default=True,
               help='comma-separated scenarios to run')
 @click.option('--storage', type=click.Choice(['mcap', 'sqlite3']), default='mcap', show_default=True)
@@ -192,14 +290,44 @@ def params(scenario: str | None, params_files: tuple[Path, ...], overrides: tupl
 @click.option('--set', 'overrides', multiple=True, metavar='KEY=VALUE', help='override for every scenario')
 @click.option('--config-dir', type=click.Path(path_type=Path, file_okay=False))
 @click.option('--overwrite', is_flag=True, help='replace existing run folders')
+@click.option('--format', 'fmt', type=click.Choice(['png', 'svg']), default='png', show_default=True)
 def paper(out: Path, names: str, storage: str, engine: str, overrides: tuple[str, ...], config_dir: Path | None,
-          overwrite: bool) -> None:
-    """Reproduce the study: run its scenarios, each into OUT/<scenario>."""
+          overwrite: bool, fmt: str) -> None:
+    """Reproduce the study: run its scenarios, analyse and plot them, and write report.md and report.html."""
     chosen = [n.strip() for n in names.split(',') if n.strip()]
     resolved = {n: resolve_parameters(n, (), overrides, config_dir) for n in chosen}  # refuse before running
     one = simulate_one if engine == 'inprocess' else run_one
-    failed = [name for name, (params, files) in resolved.items()
-              if not one(params, files, name, list(overrides), out / name, storage, overwrite).finished]
+    if out.exists() and any(out.iterdir()) and not overwrite:
+        raise UsageFailure(f'{out} exists already; choose another --out or pass --overwrite')
+    out.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(out / 'figures', ignore_errors=True)  # never mix figures of two reproductions
+    for stale in ('report.md', 'report.html'):
+        (out / stale).unlink(missing_ok=True)
+    summaries = {}
+    for name, (params, files) in resolved.items():
+        summaries[name] = one(params, files, name, list(overrides), out / name, storage, True).__dict__
+    console.print('[bold]analysing[/]')
+    runs = {name: load(out / name, '/rths', None) for name in chosen}
+    results = [analyze_run(runs[name], runs.get(REFERENCE_OF.get(name, ''))) for name in chosen]
+    findings, why_not = None, None
+    missing = [n for n in STUDY_SCENARIOS if n not in runs or not summaries[n].get('finished')]
+    if missing:
+        why_not = f'the run(s) {", ".join(missing)} did not finish or were not run'
+    else:
+        findings = decide(runs)
+    console.print('[bold]plotting[/]')
+    from rths_bringup.plots import plot_runs  # noqa: PLC0415 - matplotlib loads slowly
+
+    shown = [runs[n] for n in chosen if n in ('reference', 'no_npc', 'npc', 'high_damping')] or list(runs.values())
+    figures = plot_runs(shown, out / 'figures', fmt, reference=runs.get('reference'),  # type: ignore[arg-type]
+                        progress=lambda figure: console.print(f'  {figure}'))
+    md, html = write_report(out, summaries, results, findings, why_not, figures, engine)
+    for finding in findings or []:
+        style = 'green' if finding.holds else 'red'
+        console.print(f'  [{style}]finding {finding.number}: {"holds" if finding.holds else "does not hold"}[/] '
+                      f'- {finding.claim}')
+    console.print(f'report: {md} and {html}')
+    failed = [n for n, s in summaries.items() if not s.get('finished')]
     if failed:
         console.print(f'[red]not finished: {", ".join(failed)}[/]')
-    sys.exit(1 if failed else 0)
+    sys.exit(1 if failed or (findings is not None and not all(f.holds for f in findings)) else 0)

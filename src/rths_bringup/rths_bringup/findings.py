@@ -73,30 +73,52 @@ def contact_heights(run: RunData) -> tuple[Array, Array]:
 
 
 @dataclass
-class ContactTimeline:
-    """When the foot meets the ground (s); None where it never does."""
+class ContactEvents:
+    """One contact point (or the foot): first sample on the ground, last one, and how often it touched down."""
 
-    heel_strike: float | None
-    toe_down: float | None
-    lift_off: float | None
-    heel_touchdowns: int
-    toe_touchdowns: int
+    first_contact_s: float | None
+    last_contact_s: float | None
+    touchdowns: int
+
+
+def contact_events(t: Array, down: Mask) -> ContactEvents:
+    """Events of a contact mask (True where the point is at or below the ground, y <= 0)."""
+    if not down.any():
+        return ContactEvents(None, None, 0)
+    touchdowns = int(np.count_nonzero(down[1:] & ~down[:-1]) + int(down[0]))
+    return ContactEvents(float(t[np.argmax(down)]), float(t[len(down) - 1 - np.argmax(down[::-1])]), touchdowns)
+
+
+@dataclass
+class ContactTimeline:
+    """When the foot meets the ground: heel, toe, and the foot as a whole (any point down)."""
+
+    heel: ContactEvents
+    toe: ContactEvents
+    foot: ContactEvents
+
+    @property
+    def heel_strike(self) -> float | None:
+        """First sample with the heel down."""
+        return self.heel.first_contact_s
+
+    @property
+    def toe_down(self) -> float | None:
+        """First sample with the toe down: flat foot."""
+        return self.toe.first_contact_s
+
+    @property
+    def lift_off(self) -> float | None:
+        """Last sample with any point in contact."""
+        return self.foot.last_contact_s
 
 
 def contact_timeline(run: RunData) -> ContactTimeline:
-    """First heel contact (y ≤ 0), first toe contact, last sample with any point in contact, touchdown counts."""
+    """Heel strike, flat foot and lift-off as MODEL.md §10 defines them, with touchdown counts."""
     heel, toe = contact_heights(run)
     heel_down, toe_down = heel <= 0.0, toe <= 0.0
-    anywhere = heel_down | toe_down
-
-    def first(mask: Mask) -> float | None:
-        return float(run.t[np.argmax(mask)]) if mask.any() else None
-
-    def touchdowns(mask: Mask) -> int:
-        return int(np.count_nonzero(mask[1:] & ~mask[:-1]) + int(mask[0]))
-
-    last = float(run.t[len(anywhere) - 1 - np.argmax(anywhere[::-1])]) if anywhere.any() else None
-    return ContactTimeline(first(heel_down), first(toe_down), last, touchdowns(heel_down), touchdowns(toe_down))
+    return ContactTimeline(contact_events(run.t, heel_down), contact_events(run.t, toe_down),
+                           contact_events(run.t, heel_down | toe_down))
 
 
 def _within(value: float | None, low: float, high: float) -> bool:
@@ -115,8 +137,8 @@ def decide(runs: dict[str, RunData]) -> list[Finding]:
         _within(timeline.heel_strike, 0.70, 0.72) and _within(timeline.toe_down, 1.14, 1.16)
         and _within(timeline.lift_off, 3.4, 3.6),
         {'heel_strike_s': timeline.heel_strike or float('nan'), 'toe_down_s': timeline.toe_down or float('nan'),
-         'lift_off_s': timeline.lift_off or float('nan'), 'heel_touchdowns': timeline.heel_touchdowns,
-         'toe_touchdowns': timeline.toe_touchdowns},
+         'lift_off_s': timeline.lift_off or float('nan'), 'heel_touchdowns': timeline.heel.touchdowns,
+         'toe_touchdowns': timeline.toe.touchdowns},
         ['0.70 <= heel_strike_s <= 0.72', '1.14 <= toe_down_s <= 1.16', '3.4 <= lift_off_s <= 3.6']))
 
     dy, dx, dphi = (max_deviation(no_npc, ref, d) for d in ('y', 'x', 'phi'))

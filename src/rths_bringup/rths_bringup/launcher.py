@@ -471,7 +471,7 @@ def _final_state(bag: Path, namespace: str, dt: float) -> dict[str, Any]:
 
     topics = {'disc': NUM_STATE, 'beam': EXP_STATE, 'q_ip': IP_COMMAND, 'q_ip_actual': IP_ACTUAL,
               'f_measured': WRENCH_MEASURED, 'f_npc': WRENCH_FEEDBACK}
-    data = read_topics(bag, [t.resolve(namespace) for t in topics.values()])
+    data, _ = read_topics(bag, [t.resolve(namespace) for t in topics.values()])
     n = min(len(stamps) for stamps, _ in data.values())
     out: dict[str, Any] = {'t': (n - 1) * dt}
     for key, topic in topics.items():

@@ -9,6 +9,9 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
 
 console = Console(stderr=True)
+"""Progress and messages: on stderr, so that stdout carries only results."""
+results = Console()
+"""Results (tables): on stdout."""
 
 
 @contextmanager

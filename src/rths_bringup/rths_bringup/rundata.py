@@ -84,7 +84,8 @@ def load_run(path: Path, namespace: str = DEFAULT_NAMESPACE, name: str | None = 
     path = Path(path)
     run = path if (path / 'bag').is_dir() else path.parent if (path.parent / 'params.yaml').is_file() else path
     names = {topic.name: topic.resolve(namespace) for topic in NEEDED + OPTIONAL}
-    data = read_topics(path, [names[topic.name] for topic in NEEDED], [names[topic.name] for topic in OPTIONAL])
+    data, cut = read_topics(path, [names[topic.name] for topic in NEEDED],
+                            [names[topic.name] for topic in OPTIONAL])
     lengths = {topic: len(stamps) for topic, (stamps, _) in data.items()}
     n = min(lengths.values())
     if n < 2:
@@ -95,10 +96,10 @@ def load_run(path: Path, namespace: str = DEFAULT_NAMESPACE, name: str | None = 
             first = int(np.argmax(stamps[:n] != reference))
             raise BagError(f'{path}: {topic} is not aligned with {names[t.IP_COMMAND.name]} '
                            f'(sample {first}: stamp {stamps[first]} ns against {reference[first]} ns)')
-    truncated = None
+    truncated = cut
     if len(set(lengths.values())) > 1:
         ends = ', '.join(f'{k}: {v}' for k, v in sorted(lengths.items()))
-        truncated = (f'topics end at different samples ({ends}); '
+        truncated = ((f'{cut}; ' if cut else '') + f'topics end at different samples ({ends}); '
                      f'analysed up to sample {n - 1} (t = {reference[n - 1] * 1e-9:.4f} s), where every topic has data')
     summary = None
     if (run / 'summary.json').is_file():

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import fsolve
 
 from rths_common.params import ExpParams
 from rths_common.planar import Pose2
@@ -26,6 +25,8 @@ def static_equilibrium(q_actual: Pose2, p: ExpParams, g: float) -> Pose2:
     The study's Table 5.1 gives a first-order estimate of it; this is the root of the
     same equations the simulation integrates, so the run starts truly at rest.
     """
+    from scipy.optimize import fsolve  # noqa: PLC0415 - scipy loads slowly; only a run's start needs it
+
     beam, couplings = Beam(p, g, (0.0, 0.0, 0.0)), Couplings(p)
     inertia = np.array([p.m, p.m, p.m * p.l * p.l / 12.0], dtype=np.float64)
 
