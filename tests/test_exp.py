@@ -115,13 +115,14 @@ def test_no_ground_force_when_leaving_faster_than_v_y_max(point):
 def test_beam_points_and_accelerations(paper):
     beam = Beam(paper.exp, paper.world.g, (0.03, 0.01, math.pi / 2))
     beam.vx, beam.vy, beam.vphi = 0.1, 0.2, 3.0
-    pts = beam.points()
-    assert pts.p_e == pytest.approx((0.03, 0.01 - 0.005))  # c_E − a·u with u = (0, 1)
-    assert pts.p_e_rate == pytest.approx((0.1 + 0.005 * 3.0, 0.2))
-    assert pts.heel == pytest.approx((0.03, 0.01 - 0.015)) and pts.toe == pytest.approx((0.03, 0.01 + 0.015))
-    assert pts.heel_rate == pytest.approx((0.1 + 0.015 * 3.0, 0.2))
-    assert pts.toe_rate == pytest.approx((0.1 - 0.015 * 3.0, 0.2))
-    acc = beam.accelerations(pts, 1.0, 2.0, 0.01, (0.5, 3.0), (0.0, 1.0))
+    p_e, p_e_rate, heel, heel_rate, toe, toe_rate, sin_e, cos_e = beam.points()
+    assert p_e == pytest.approx((0.03, 0.01 - 0.005))  # c_E − a·u with u = (0, 1)
+    assert p_e_rate == pytest.approx((0.1 + 0.005 * 3.0, 0.2))
+    assert heel == pytest.approx((0.03, 0.01 - 0.015)) and toe == pytest.approx((0.03, 0.01 + 0.015))
+    assert heel_rate == pytest.approx((0.1 + 0.015 * 3.0, 0.2))
+    assert toe_rate == pytest.approx((0.1 - 0.015 * 3.0, 0.2))
+    assert (sin_e, cos_e) == pytest.approx((1.0, 0.0))
+    acc = beam.accelerations((sin_e, cos_e), 1.0, 2.0, 0.01, (0.5, 3.0), (0.0, 1.0))
     j = 0.3813 * 0.03**2 / 12
     # arms: P_E − c = (0, −a), CP1 − c = (0, −l/2), CP2 − c = (0, l/2); (0, h) × (f_x, f_y) = −h·f_x
     moment = 0.005 * 1.0 - 0.01 + 0.015 * 0.5 - 0.015 * 0.0
@@ -143,9 +144,9 @@ def test_static_equilibrium_matches_table_5_1(paper):
 def test_equilibrium_is_at_rest(paper):
     q = through_pose_codec(interface_pose(0.0, 0.0835, math.pi / 8, 0.01))
     beam = Beam(paper.exp, paper.world.g, static_equilibrium(q, paper.exp, paper.world.g))
-    pts = beam.points()
-    f_x, f_y, m_rot, _ = Couplings(paper.exp).forces(q, (0.0, 0.0, 0.0), pts.p_e, pts.p_e_rate, beam.phi, 0.0)
-    acc = beam.accelerations(pts, f_x, f_y, m_rot, (0.0, 0.0), (0.0, 0.0))
+    p_e, p_e_rate, _, _, _, _, sin_e, cos_e = beam.points()
+    f_x, f_y, m_rot, _ = Couplings(paper.exp).forces(q, (0.0, 0.0, 0.0), p_e, p_e_rate, beam.phi, 0.0)
+    acc = beam.accelerations((sin_e, cos_e), f_x, f_y, m_rot, (0.0, 0.0), (0.0, 0.0))
     assert acc == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)
     assert f_y == pytest.approx(0.3813 * 9.81, rel=1e-12)  # the couplings carry the beam's weight
 

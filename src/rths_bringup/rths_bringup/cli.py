@@ -17,7 +17,7 @@ from rths_bringup.analysis import analyze as analyze_run
 from rths_bringup.bag import BagError
 from rths_bringup.compare import compare_bags
 from rths_bringup.findings import decide
-from rths_bringup.launcher import NODES, LaunchError, launch
+from rths_bringup.launcher import NODES, LaunchError, clean_shared_memory, launch
 from rths_bringup.progress import console, sample_progress
 from rths_bringup.report import REFERENCE_OF, print_analysis, write_report
 from rths_bringup.rundata import RunData, load_run
@@ -225,6 +225,14 @@ def replay(run_path: Path, rate: float, topics: tuple[str, ...], domain_id: int 
                   f'({result.simulated_s:.3f} s simulated) in {result.wall_s:.2f} s'
                   + (f'; stopped by {result.stopped}' if result.stopped else ''))
     sys.exit(1 if result.stopped else 0)
+
+
+@main.command('clean-shm')
+def clean_shm() -> None:
+    """Remove Fast DDS shared-memory files that killed processes left in /dev/shm (files in use are kept)."""
+    removed = clean_shared_memory(dict(os.environ))
+    console.print(f'removed {len(removed)} unused Fast DDS file(s) from /dev/shm' +
+                  (f': {", ".join(removed)}' if removed else ''))
 
 
 @main.command()

@@ -84,8 +84,8 @@ class Simulation:
             f_npc = npc.feedback(f_measured)
             if k == 0:
                 disc.set_preloads(exc, f_npc)
-            rows.append((q_ip, q_actual, f_measured, f_npc, disc.pose(), beam.pose(), exp.f_heel, exp.f_toe,
-                         npc.damping(), npc.ratios()))
+            rows.append((q_ip, q_actual, f_measured, f_npc, (disc.x, disc.y, disc.phi), (beam.x, beam.y, beam.phi),
+                         exp.f_heel, exp.f_toe, npc.damping(), npc.ratios()))
             disc.advance(exc, f_npc, dt)
             transfer.advance(dt)
             exp.advance(dt)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 from rths_common.params import ExpParams
 from rths_common.planar import Pose2
@@ -11,17 +10,9 @@ from rths_common.planar import Pose2
 Point = tuple[float, float]
 
 
-class BeamPoints(NamedTuple):
-    """Where the beam's interface and contact points are at one step, and how they move."""
-
-    p_e: Point
-    p_e_rate: Point
-    heel: Point
-    heel_rate: Point
-    toe: Point
-    toe_rate: Point
-    sin: float
-    cos: float
+BeamPoints = tuple[Point, Point, Point, Point, Point, Point, float, float]
+"""P_E, Ṗ_E, heel CP1 and its velocity, toe CP2 and its velocity, sin φ_E, cos φ_E at one step
+(a plain tuple: the engine builds one per step)."""
 
 
 class Beam:
@@ -51,14 +42,14 @@ class Beam:
         s, c = math.sin(self.phi), math.cos(self.phi)
         a, h = self._a, self._half
         aw, hw = a * self.vphi, h * self.vphi
-        return BeamPoints((self.x - a * c, self.y - a * s), (self.vx + aw * s, self.vy - aw * c),
+        return ((self.x - a * c, self.y - a * s), (self.vx + aw * s, self.vy - aw * c),
                           (self.x - h * c, self.y - h * s), (self.vx + hw * s, self.vy - hw * c),
                           (self.x + h * c, self.y + h * s), (self.vx - hw * s, self.vy + hw * c), s, c)
 
-    def accelerations(self, points: BeamPoints, f_x: float, f_y: float, m_rot: float,
+    def accelerations(self, sin_cos: tuple[float, float], f_x: float, f_y: float, m_rot: float,
                       heel: Point, toe: Point) -> tuple[float, float, float]:
         """(ẍ_E, ÿ_E, φ̈_E) under the coupling force F at P_E, the moment −M_rot and the contact forces."""
-        s, c = points.sin, points.cos
+        s, c = sin_cos
         a, h = self._a, self._half
         moment = (-a * (c * f_y - s * f_x) - m_rot
                   - h * (c * heel[1] - s * heel[0]) + h * (c * toe[1] - s * toe[0]))

@@ -32,9 +32,9 @@ def static_equilibrium(q_actual: Pose2, p: ExpParams, g: float) -> Pose2:
 
     def residual(state: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         beam.x, beam.y, beam.phi = (float(v) for v in state)
-        pts = beam.points()
-        f_x, f_y, m_rot, _ = couplings.forces(q_actual, _AT_REST, pts.p_e, pts.p_e_rate, beam.phi, 0.0)
-        acc = beam.accelerations(pts, f_x, f_y, m_rot, (0.0, 0.0), (0.0, 0.0))
+        p_e, p_e_rate, _, _, _, _, sin_e, cos_e = beam.points()
+        f_x, f_y, m_rot, _ = couplings.forces(q_actual, _AT_REST, p_e, p_e_rate, beam.phi, 0.0)
+        acc = beam.accelerations((sin_e, cos_e), f_x, f_y, m_rot, (0.0, 0.0), (0.0, 0.0))
         return np.asarray(acc, dtype=np.float64) * inertia  # net force and moment: well scaled for the solver
 
     x_p, y_p, phi_n = q_actual
@@ -48,8 +48,7 @@ def static_equilibrium(q_actual: Pose2, p: ExpParams, g: float) -> Pose2:
                                f'(largest residual {worst:.3g} N)')
     pose = (float(solution[0]), float(solution[1]), float(solution[2]))
     beam.x, beam.y, beam.phi = pose
-    points = beam.points()
-    heel, toe = points.heel, points.toe
+    _, _, heel, _, toe, _, _, _ = beam.points()
     if heel[1] <= 0.0 or toe[1] <= 0.0:
         raise EquilibriumError(f'the beam hanging at {pose} touches the ground (heel y = {heel[1]:.6g} m, '
                                f'toe y = {toe[1]:.6g} m): start the disc higher')

@@ -37,13 +37,12 @@ class ExperimentalTwin:
     def measure(self, q_actual: Pose2) -> Wrench2:
         """F_m(t_k) for the executed pose at t_k; also the contact forces (`f_heel`, `f_toe`)."""
         beam = self.beam
-        pts = beam.points()
-        f_x, f_y, m_rot, f_ip = self._couplings.forces(q_actual, self._rate(q_actual), pts.p_e, pts.p_e_rate,
+        p_e, p_e_rate, heel, heel_v, toe, toe_v, sin_e, cos_e = beam.points()
+        f_x, f_y, m_rot, f_ip = self._couplings.forces(q_actual, self._rate(q_actual), p_e, p_e_rate,
                                                        beam.phi, beam.vphi)
-        heel, heel_v, toe, toe_v = pts.heel, pts.heel_rate, pts.toe, pts.toe_rate
         self.f_heel = f_heel = self.heel.force(heel[0], heel[1], heel_v[0], heel_v[1])
         self.f_toe = f_toe = self.toe.force(toe[0], toe[1], toe_v[0], toe_v[1])
-        self._acc = beam.accelerations(pts, f_x, f_y, m_rot, f_heel, f_toe)
+        self._acc = beam.accelerations((sin_e, cos_e), f_x, f_y, m_rot, f_heel, f_toe)
         return f_ip
 
     def advance(self, dt: float) -> None:

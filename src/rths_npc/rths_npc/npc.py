@@ -12,7 +12,12 @@ from rths_common.planar import Pose2, Wrench2
 from rths_common.rates import BackwardDifference
 from rths_npc.lowpass import lowpass_step
 
-_IDLE = (0.0, 0.0, 0.0)
+
+def power_ratio(p_exp: float, p_num: float, signed: bool, epsilon: float) -> float:
+    """P̃_err/P̃_tot where NPC acts (P̃_err > 0 and P̃_tot > ε), else 0."""
+    err = p_exp - p_num
+    total = p_exp + p_num if signed else abs(p_exp) + abs(p_num)
+    return err / total if err > 0.0 and total > epsilon else 0.0
 
 
 class NpcChannel:
@@ -20,48 +25,48 @@ class NpcChannel:
 
     F_d = G_p·(P̃_err/P̃_tot)·ż_IP if P̃_err > 0 and P̃_tot > ε, else 0, with
     P̃_err = P̃_EXP − P̃_NUM and P̃_tot = |P̃_EXP| + |P̃_NUM| ('absolute') or
-    P̃_EXP + P̃_NUM ('signed', the study's literal form).
+    P̃_EXP + P̃_NUM ('signed', the study's literal form). `ratio` is that applied ratio
+    for the current filter states (0 where NPC is idle), kept up to date by `advance`.
     """
 
-    __slots__ = ('p_num', 'p_exp', 'f_d', '_g_p', '_lp', '_smooth', '_signed', '_eps')
+    __slots__ = ('p_num', 'p_exp', 'f_d', 'ratio', '_g_p', '_lp', '_smooth', '_signed', '_eps')
 
     def __init__(self, g_p: float, t_lp: float, t_d: float, dt: float, signed: bool, epsilon: float) -> None:
-        self.p_num = self.p_exp = self.f_d = 0.0
+        self.p_num = self.p_exp = self.f_d = self.ratio = 0.0
         self._g_p, self._lp, self._smooth = g_p, dt / t_lp, dt / t_d
         self._signed, self._eps = signed, epsilon
 
-    def ratio(self) -> float:
-        """P̃_err/P̃_tot where NPC acts, else 0, from the filter states at this step."""
-        err = self.p_exp - self.p_num
-        total = self.p_exp + self.p_num if self._signed else abs(self.p_exp) + abs(self.p_num)
-        return err / total if err > 0.0 and total > self._eps else 0.0
+    def set_powers(self, p_num: float, p_exp: float) -> None:
+        """Set the filtered powers directly (tests, restarts); the ratio follows."""
+        self.p_num, self.p_exp = p_num, p_exp
+        self.ratio = power_ratio(p_exp, p_num, self._signed, self._eps)
 
-    def advance(self, ratio: float, z_ip: float, z_actual: float, f_measured: float, f_npc: float) -> None:
+    def advance(self, z_ip: float, z_actual: float, f_measured: float, f_npc: float) -> None:
         """Step from t_k to t_{k+1}.
 
         F_d(k) = G_p·ratio(k)·ż_IP(k) into the smoothing, P_NUM(k) = ż_IP·F_m^NPC and
-        P_EXP(k) = ż'_IP·F_m into the power filters.
+        P_EXP(k) = ż'_IP·F_m into the power filters; then the ratio of the new states.
         """
-        self.f_d = lowpass_step(self.f_d, self._g_p * ratio * z_ip, self._smooth)
+        self.f_d = lowpass_step(self.f_d, self._g_p * self.ratio * z_ip, self._smooth)
         self.p_num = lowpass_step(self.p_num, z_ip * f_npc, self._lp)
-        self.p_exp = lowpass_step(self.p_exp, z_actual * f_measured, self._lp)
+        self.p_exp = p_exp = lowpass_step(self.p_exp, z_actual * f_measured, self._lp)
+        self.ratio = power_ratio(p_exp, self.p_num, self._signed, self._eps)
 
 
 class PassivityController:
     """NPC on (x, y, φ).
 
-    Per step: `feedback` with F_m(t_k) gives F_m^NPC(t_k) (and fixes this step's
-    ratios from the filter states), then `advance` with the step's poses and wrenches.
+    Per step: `feedback` with F_m(t_k) gives F_m^NPC(t_k), then `advance` with the step's
+    poses and wrenches.
     """
 
-    __slots__ = ('enabled', 'channels', '_ratios', '_rate_ip', '_rate_actual')
+    __slots__ = ('enabled', 'channels', '_rate_ip', '_rate_actual')
 
     def __init__(self, p: NpcParams, dt: float) -> None:
         self.enabled = p.enabled
         signed = p.normalization == 'signed'
         self.channels = tuple(NpcChannel(g, t, s, dt, signed, p.epsilon)
                               for g, t, s in zip(p.g_p, p.t_lp, p.t_d, strict=True))
-        self._ratios = _IDLE
         self._rate_ip = BackwardDifference(dt)
         self._rate_actual = BackwardDifference(dt)
 
@@ -70,7 +75,6 @@ class PassivityController:
         if not self.enabled:
             return f_measured
         cx, cy, cphi = self.channels
-        self._ratios = (cx.ratio(), cy.ratio(), cphi.ratio())
         return (f_measured[0] + cx.f_d, f_measured[1] + cy.f_d, f_measured[2] + cphi.f_d)
 
     def damping(self) -> Wrench2:
@@ -79,8 +83,9 @@ class PassivityController:
         return (cx.f_d, cy.f_d, cphi.f_d)
 
     def ratios(self) -> tuple[float, float, float]:
-        """The applied power ratio P̃_err/P̃_tot per DoF at this step (after `feedback`)."""
-        return self._ratios
+        """The applied power ratio P̃_err/P̃_tot per DoF at this step (0 with NPC disabled)."""
+        cx, cy, cphi = self.channels
+        return (cx.ratio, cy.ratio, cphi.ratio)
 
     def advance(self, q_ip: Pose2, q_actual: Pose2, f_measured: Wrench2, f_npc: Wrench2) -> None:
         """Step the filters with this step's poses (decoded) and wrenches; ż by backward differences."""
@@ -88,7 +93,6 @@ class PassivityController:
         if not self.enabled:
             return
         cx, cy, cphi = self.channels
-        r = self._ratios
-        cx.advance(r[0], z_ip[0], z_actual[0], f_measured[0], f_npc[0])
-        cy.advance(r[1], z_ip[1], z_actual[1], f_measured[1], f_npc[1])
-        cphi.advance(r[2], z_ip[2], z_actual[2], f_measured[2], f_npc[2])
+        cx.advance(z_ip[0], z_actual[0], f_measured[0], f_npc[0])
+        cy.advance(z_ip[1], z_actual[1], f_measured[1], f_npc[1])
+        cphi.advance(z_ip[2], z_actual[2], f_measured[2], f_npc[2])
