@@ -372,7 +372,10 @@ def write_status(name: str, status: str, message: str, **details: object) -> Non
     folder = os.environ.get(STATUS_DIR_ENV)
     if folder:
         record = {'node': name, 'status': status, 'message': message, **details}
-        (Path(folder) / f'{name}.status.json').write_text(json.dumps(record) + '\n', encoding='utf-8')
+        target = Path(folder) / f'{name}.status.json'
+        partial = target.with_suffix('.tmp')
+        partial.write_text(json.dumps(record) + '\n', encoding='utf-8')
+        partial.replace(target)  # the launcher never reads half a report
 
 
 def run_node(name: str, build: Callable[[list[str] | None], LockstepNode], args: list[str] | None = None) -> int:
