@@ -207,19 +207,23 @@ class _Painter:
         return [Line2D([], [], label=run.name, **self.kw(run)) for run in (self.runs if runs is None else runs)]
 
 
-def _disc(fig: Figure, p: _Painter) -> None:
-    axes = _stack(fig, 3)
-    labels = (r'$x_N$ (mm)', r'$y_N$ (mm)', r'$\varphi_N$ (rad)')
-    factors = (MM, MM, 1.0)
-    units = ('mm', 'mm', 'rad')
-    for i, ax in enumerate(axes):
-        scale = _Scale([ax], units[i])
+def _pose_panels(axes: Sequence[Axes], p: _Painter, pose: Callable[[RunData], Array], body: str) -> None:
+    """x, y (mm) and φ (rad) of a body's pose over time, one panel each."""
+    labels = (rf'$x_{body}$ (mm)', rf'$y_{body}$ (mm)', rf'$\varphi_{body}$ (rad)')
+    for i, (factor, unit) in enumerate(((MM, 'mm'), (MM, 'mm'), (1.0, 'rad'))):
+        ax = axes[i]
+        scale = _Scale([ax], unit)
         for run in p.runs:
-            values = run.disc[:, i] * factors[i]
+            values = pose(run)[:, i] * factor
             ax.plot(run.t, values, **p.kw(run))
             scale.add(run.name, values)
         ax.set_ylabel(labels[i])
         _apply(scale, p.colours)
+
+
+def _disc(fig: Figure, p: _Painter) -> None:
+    axes = _stack(fig, 3)
+    _pose_panels(axes, p, lambda run: run.disc, 'N')
     _time_axis(axes, p.runs)
     _legend(fig, p.handles())
 
@@ -279,18 +283,7 @@ def _errors(fig: Figure, p: _Painter) -> None:
 def _beam(fig: Figure, p: _Painter) -> None:
     with_params = [run for run in p.runs if run.params is not None]
     axes = _stack(fig, 4 if with_params else 3)
-    labels = (r'$x_E$ (mm)', r'$y_E$ (mm)', r'$\varphi_E$ (rad)')
-    factors = (MM, MM, 1.0)
-    units = ('mm', 'mm', 'rad')
-    for i in range(3):
-        ax = axes[i]
-        scale = _Scale([ax], units[i])
-        for run in p.runs:
-            values = run.beam[:, i] * factors[i]
-            ax.plot(run.t, values, **p.kw(run))
-            scale.add(run.name, values)
-        ax.set_ylabel(labels[i])
-        _apply(scale, p.colours)
+    _pose_panels(axes, p, lambda run: run.beam, 'E')
     if with_params:
         ax = axes[3]
         scale = _Scale([ax], 'mm', keep=[0.0])
