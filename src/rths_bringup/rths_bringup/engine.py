@@ -9,6 +9,7 @@ wrench codec is the identity on doubles), and each step runs in the order of
 
 from __future__ import annotations
 
+import gc
 from dataclasses import dataclass
 
 from rths_common.divergence import describe, diverged
@@ -63,32 +64,51 @@ class Simulation:
         return self.divergence is not None or self.sample >= self.samples
 
     def run(self, count: int | None = None) -> list[Row]:
-        """The next ``count`` samples (default: all that remain), fewer if the run diverges."""
+        """The next ``count`` samples (default: all that remain), fewer if the run diverges.
+
+        The step creates no reference cycles, so the cycle collector is paused meanwhile: it
+        would only walk the growing list of samples again and again (5 % of the time).
+        """
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            return self._run(count)
+        finally:
+            if enabled:
+                gc.enable()
+
+    def _run(self, count: int | None) -> list[Row]:
         stop = self.samples if count is None else min(self.sample + count, self.samples)
         dt = self.dt
         rows: list[Row] = []
-        excitation, disc, transfer, exp, npc = self.excitation, self.disc, self.transfer, self.exp, self.npc
+        disc, exp, npc = self.disc, self.exp, self.npc
         beam, bound = exp.beam, self.params.run.state_bound
+        # the blocks' methods, looked up once (a fifth of the step's cost is attribute lookups)
+        excitation_at, interface_pose, disc_advance = self.excitation.at, disc.interface_pose, disc.advance
+        command, output, transfer_advance = self.transfer.command, self.transfer.output, self.transfer.advance
+        measure, exp_advance = exp.measure, exp.advance
+        feedback, damping, ratios, npc_advance = npc.feedback, npc.damping, npc.ratios, npc.advance
+        append, codec = rows.append, through_pose_codec
         for k in range(self.sample, stop):
             if diverged(disc, bound) or diverged(beam, bound):  # the run ends here, before sample k
                 self.divergence = Divergence(k, f'{describe("disc", disc)}, {describe("beam", beam)}; '
                                                 f'bound {bound} m or rad')
                 break
-            exc = excitation.at(k * dt)
-            q_ip = disc.interface_pose()
-            q_ip_rx = through_pose_codec(q_ip)
-            transfer.command(q_ip_rx)
-            q_actual = transfer.output()
-            q_actual_rx = through_pose_codec(q_actual)
-            f_measured = exp.measure(q_actual_rx)
-            f_npc = npc.feedback(f_measured)
+            exc = excitation_at(k * dt)
+            q_ip = interface_pose()
+            q_ip_rx = codec(q_ip)
+            command(q_ip_rx)
+            q_actual = output()
+            q_actual_rx = codec(q_actual)
+            f_measured = measure(q_actual_rx)
+            f_npc = feedback(f_measured)
             if k == 0:
                 disc.set_preloads(exc, f_npc)
-            rows.append((q_ip, q_actual, f_measured, f_npc, (disc.x, disc.y, disc.phi), (beam.x, beam.y, beam.phi),
-                         exp.f_heel, exp.f_toe, npc.damping(), npc.ratios()))
-            disc.advance(exc, f_npc, dt)
-            transfer.advance(dt)
-            exp.advance(dt)
-            npc.advance(q_ip_rx, q_actual_rx, f_measured, f_npc)
+            append((q_ip, q_actual, f_measured, f_npc, (disc.x, disc.y, disc.phi), (beam.x, beam.y, beam.phi),
+                    exp.f_heel, exp.f_toe, damping(), ratios()))
+            disc_advance(exc, f_npc, dt)
+            transfer_advance(dt)
+            exp_advance(dt)
+            npc_advance(q_ip_rx, q_actual_rx, f_measured, f_npc)
         self.sample += len(rows)
         return rows
