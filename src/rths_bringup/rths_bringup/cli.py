@@ -100,13 +100,18 @@ def sim(scenario: str | None, params_files: tuple[Path, ...], overrides: tuple[s
     sys.exit(0 if summary.finished else 1)
 
 
-def simulate_one(params: Parameters, files: list[Path], scenario: str, overrides: list[str], out: Path,
-                 storage: str, overwrite: bool) -> Summary:
-    """One in-process run with progress on the terminal."""
+def fresh_run_dir(out: Path, overwrite: bool) -> None:
+    """An empty run folder, or a clean refusal."""
     try:
         create_run_dir(out, overwrite)
     except RunDirError as err:
         raise UsageFailure(str(err)) from err
+
+
+def simulate_one(params: Parameters, files: list[Path], scenario: str, overrides: list[str], out: Path,
+                 storage: str, overwrite: bool) -> Summary:
+    """One in-process run with progress on the terminal."""
+    fresh_run_dir(out, overwrite)
     with sample_progress(scenario, params.run.steps + 1, params.run.dt) as progress:
         summary = simulate(params, out, scenario=scenario, storage=storage,  # type: ignore[arg-type]
                            parameter_files=[str(f) for f in files], overrides=overrides, progress=progress)
@@ -144,10 +149,7 @@ def run_one(params: Parameters, files: list[Path], scenario: str, overrides: lis
             overwrite: bool, domain_id: int | None = None, namespace: str = '/rths',
             replace: dict[str, str] | None = None) -> Summary:
     """One distributed run with progress on the terminal."""
-    try:
-        create_run_dir(out, overwrite)
-    except RunDirError as err:
-        raise UsageFailure(str(err)) from err
+    fresh_run_dir(out, overwrite)
     try:
         with sample_progress(f'{scenario} (ROS 2)', params.run.steps + 1, params.run.dt) as progress:
             summary = launch(params, out, scenario=scenario, storage=storage, domain_id=domain_id,
