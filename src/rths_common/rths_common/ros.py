@@ -54,6 +54,8 @@ STATUS_DIR_ENV = 'RTHS_STATUS_DIR'
 PROFILE_DIR_ENV = 'RTHS_PROFILE_DIR'
 """If set, each node runs under cProfile and writes <node>.prof there (a development aid)."""
 CLOSE_TIMEOUT_S = 5.0
+SETTLE_S = 0.5
+"""Pause between the last match and the first sample."""
 STOP_ACK_S = 1.5
 """After a fault, how long a node waits for its readers to acknowledge what it published."""
 FLUSH_CHUNK = 8
@@ -185,6 +187,9 @@ class LockstepNode:
             (Path(folder) / f'{self.name}.ready').touch()
         if self.params.ros.wait_for_recorder:
             self._wait_for_counts(lambda topic: len(topic.consumers) + 1, deadline, ' and the recorder')
+        # Matched is not yet settled: a sample published the moment a match is reported was lost
+        # at times here (twice in some fifty runs, never repaired), so let discovery finish.
+        time.sleep(SETTLE_S)
 
     def _wait_for_counts(self, wanted_of: Callable[[Topic], int], deadline: int, extra: str) -> None:
         for topic in TOPICS:
