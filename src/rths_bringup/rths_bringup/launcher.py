@@ -308,12 +308,7 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
                                       str(graph.out / BAG_DIR), '--storage', storage, '--ros-args',
                                       '--params-file', str(params_file), '-r', f'__ns:={namespace}'],
                            stdout_pipe=True, nice=RECORDER_NICE)
-    while not any(e.get('event') == 'ready' for e in graph.drain_events()):
-        if recorder.proc.poll() is not None or time.monotonic() > deadline:
-            return Fault(RECORDER, 'failed', f'the recorder did not start (see {recorder.log})')
-        if stop.requested:
-            return None
-        time.sleep(0.02)
+    # no wait for the recorder here: the nodes wait for it to match, and the loop below watches it
     first_timeout: float | None = None
     finished_at: dict[str, float] = {}
     stall = Stall(params.ros.timeout + STALL_MARGIN_S)
