@@ -270,7 +270,6 @@ def launch(params: Parameters, out: Path, *, scenario: str, storage: str, domain
     stop = StopRequest()
     with domain(domain_id) as chosen, stop.installed():
         env = {**os.environ, 'ROS_DOMAIN_ID': str(chosen), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
-               'RMW_FASTRTPS_PUBLICATION_MODE': os.environ.get('RMW_FASTRTPS_PUBLICATION_MODE', 'SYNCHRONOUS'),
                'ROS_LOG_DIR': str((out / LOGS / 'ros').resolve()), STATUS_DIR_ENV: str((out / LOGS).resolve()),
                'PYTHONUNBUFFERED': '1', 'RCUTILS_COLORIZED_OUTPUT': '0'}
         graph = Graph(out.resolve(), env, namespace)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import heapq
-import os
 import signal
 import sys
 import time
@@ -127,7 +126,6 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument('--wait-subscribers', type=int, default=0)
     parser.add_argument('--namespace', default=DEFAULT_NAMESPACE)
     options = parser.parse_args(argv)
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     result = replay(options.run, rate=options.rate, topics=options.topics,
                     wait_subscribers=options.wait_subscribers, namespace=options.namespace)
     print(f'replayed {result.messages} messages ({result.simulated_s:.3f} s simulated) in {result.wall_s:.2f} s',

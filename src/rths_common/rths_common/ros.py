@@ -113,11 +113,11 @@ class _Input:
 class LockstepNode:
     """One process of the loop: raw I/O, stamp discipline, timeouts, status and a clean end."""
 
-    def __init__(self, name: str, role: str, inputs: Sequence[Topic], outputs: Sequence[Topic],
+    def __init__(self, name: str, inputs: Sequence[Topic], outputs: Sequence[Topic],
                  args: list[str] | None = None) -> None:
         prepare_environment()
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        self.name, self.role = name, role
+        self.name = name
         self.node = Node(name, namespace='/rths', automatically_declare_parameters_from_overrides=True,
                          allow_undeclared_parameters=True)
         self.log = self.node.get_logger()
@@ -168,43 +168,48 @@ class LockstepNode:
         """Block until every publisher has matched its consumers, then (unless told not to) the recorder.
 
         Both directions of every match are awaited: a reader that has not yet discovered a
-        writer drops its samples. Between the two a marker file tells the launcher that the loop is connected: it starts
-        the recorder only then, so that every writer serves its loop readers before the
-        recorder (Fast DDS delivers in matching order; measured 20 % faster per step).
+        writer drops its samples. Then a marker file tells the launcher that the loop is
+        connected: it starts the recorder only then, so that every writer serves its loop
+        readers before the recorder (Fast DDS delivers in matching order; 20 % faster per step).
         """
         deadline = time.monotonic_ns() + self.startup_timeout_ns
-        self._wait_for_counts(lambda topic: len(topic.consumers), deadline, '')
+        self._wait_for_readers_of_outputs(lambda topic: len(topic.consumers), deadline, '')
         for entry in self._inputs.values():  # and the other way round: each input knows its producer
-            while entry.subscription.get_publisher_count() < 1:
-                self._check_signal()
-                if time.monotonic_ns() > deadline:
-                    raise LockstepError('timeout', f'{self.name}: no publisher of {self._resolved(entry)} '
-                                        f'({NODE_OF[entry.topic.producer]}) appeared within '
-                                        f'{self.params.ros.startup_timeout} s', topic=self._resolved(entry))
-                time.sleep(0.005)
+            self._wait_for_producer(entry, deadline)
         folder = os.environ.get(STATUS_DIR_ENV)
         if folder:
             (Path(folder) / f'{self.name}.ready').touch()
         if self.params.ros.wait_for_recorder:
-            self._wait_for_counts(lambda topic: len(topic.consumers) + 1, deadline, ' and the recorder')
+            self._wait_for_readers_of_outputs(lambda topic: len(topic.consumers) + 1, deadline, ' and the recorder')
         # Matched is not yet settled: a sample published the moment a match is reported was lost
         # at times here (twice in some fifty runs, never repaired), so let discovery finish.
         time.sleep(SETTLE_S)
 
-    def _wait_for_counts(self, wanted_of: Callable[[Topic], int], deadline: int, extra: str) -> None:
+    def _wait_for_readers_of_outputs(self, wanted_of: Callable[[Topic], int], deadline: int, extra: str) -> None:
         for topic in TOPICS:
-            if topic.name not in self._publishers:
-                continue
-            wanted = wanted_of(topic)
-            while self._publishers[topic.name].get_subscription_count() < wanted:
-                self._check_signal()
-                if time.monotonic_ns() > deadline:
-                    matched = self._publishers[topic.name].get_subscription_count()
-                    readers = ', '.join(NODE_OF[c] for c in topic.consumers) or 'no node'
-                    raise LockstepError('timeout', f'{self.name}: {matched} of {wanted} readers of {topic.name} '
-                                        f'({readers}{extra}) appeared within {self.params.ros.startup_timeout} s',
-                                        topic=topic.name)
-                time.sleep(0.005)
+            if topic.name in self._publishers:
+                self._wait_for_readers_of(topic, wanted_of(topic), deadline, extra)
+
+    def _wait_for_readers_of(self, topic: Topic, wanted: int, deadline: int, extra: str) -> None:
+        publisher = self._publishers[topic.name]
+        readers = ', '.join(NODE_OF[c] for c in topic.consumers) or 'no node'
+        self._wait_until(lambda: publisher.get_subscription_count() >= wanted, deadline,
+                         lambda: f'{publisher.get_subscription_count()} of {wanted} readers of {topic.name} '
+                                 f'({readers}{extra})', topic.name)
+
+    def _wait_for_producer(self, entry: _Input, deadline: int) -> None:
+        self._wait_until(lambda: entry.subscription.get_publisher_count() >= 1, deadline,
+                         lambda: f'no publisher of {self._resolved(entry)} ({NODE_OF[entry.topic.producer]})',
+                         self._resolved(entry))
+
+    def _wait_until(self, ready: Callable[[], bool], deadline: int, missing: Callable[[], str], topic: str) -> None:
+        """Poll ``ready`` until it holds; past ``deadline`` (monotonic ns) say what is ``missing``."""
+        while not ready():
+            self._check_signal()
+            if time.monotonic_ns() > deadline:
+                raise LockstepError('timeout', f'{self.name}: {missing()} appeared within '
+                                    f'{self.params.ros.startup_timeout} s', topic=topic)
+            time.sleep(0.005)
 
     def publish(self, topic: str, k: int, values: Sequence[float]) -> None:
         """The output of sample k on a Header + doubles topic: at once on a loop topic, batched on a record-only one."""

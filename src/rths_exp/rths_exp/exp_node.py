@@ -17,7 +17,7 @@ class ExpNode(LockstepNode):
     """Per sample k: q'_IP(t_k) in; F_m(t_k), the beam's pose and the heel and toe forces out; the beam steps."""
 
     def __init__(self, args: list[str] | None = None) -> None:
-        super().__init__('exp_node', 'exp', [IP_ACTUAL],
+        super().__init__('exp_node', [IP_ACTUAL],
                          [WRENCH_MEASURED, EXP_STATE, CONTACT_HEEL, CONTACT_TOE], args)
 
     def run(self) -> None:

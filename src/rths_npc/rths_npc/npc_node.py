@@ -16,7 +16,7 @@ class NpcNode(LockstepNode):
     """Per sample k: F_m(t_k) in, F_m^NPC(t_k) out at once; then q_IP(t_k) and q'_IP(t_k) advance the filters."""
 
     def __init__(self, args: list[str] | None = None) -> None:
-        super().__init__('npc_node', 'npc', [WRENCH_MEASURED, IP_COMMAND, IP_ACTUAL],
+        super().__init__('npc_node', [WRENCH_MEASURED, IP_COMMAND, IP_ACTUAL],
                          [WRENCH_FEEDBACK, NPC_DAMPING, NPC_RATIO], args)
 
     def run(self) -> None:

@@ -19,7 +19,7 @@ class NumNode(LockstepNode):
     """Per sample k: q_IP(t_k) on ip/command, /clock, the disc's pose; then F_m^NPC(t_k) in, and the disc steps."""
 
     def __init__(self, args: list[str] | None = None) -> None:
-        super().__init__('num_node', 'num', [WRENCH_FEEDBACK], [IP_COMMAND, CLOCK_TOPIC, NUM_STATE], args)
+        super().__init__('num_node', [WRENCH_FEEDBACK], [IP_COMMAND, CLOCK_TOPIC, NUM_STATE], args)
         p = self.params
         self.disc = Disc(p.num, p.world.g)
         self.excitation = Excitation(p.excitation, p.num.x_0, p.num.y_0, p.num.phi_0, p.exp.y_0)

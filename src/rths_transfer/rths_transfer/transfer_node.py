@@ -20,7 +20,7 @@ class TransferNode(LockstepNode):
     """Per sample k: q'_IP(t_k) on ip/actual. In lag mode it is out before q_IP(t_k) arrives (strictly proper)."""
 
     def __init__(self, args: list[str] | None = None) -> None:
-        super().__init__('transfer_node', 'transfer', [IP_COMMAND], [IP_ACTUAL], args)
+        super().__init__('transfer_node', [IP_COMMAND], [IP_ACTUAL], args)
 
     def run(self) -> None:
         """Start at rest at the first command, then follow the commands."""
