@@ -377,13 +377,23 @@ def _no_npc(fig: Figure) -> None:
     _note(ax, 'no run with NPC')
 
 
-def _npc_damping(fig: Figure, p: _Painter) -> None:
-    series = _npc_series(p, 'damping')
-    runs = [run for run, _ in series]
+NpcAttribute = Literal['damping', 'power_ratio']
+
+
+def _npc_panels(fig: Figure, p: _Painter, attribute: NpcAttribute) -> tuple[list[tuple[RunData, Array]], list[Axes]]:
+    """The runs with NPC and their recorded ``attribute``, on three panels; a note alone if there is none."""
+    series = _npc_series(p, attribute)
     if not series:
         _no_npc(fig)
+        return [], []
+    return series, _stack(fig, 3)
+
+
+def _npc_damping(fig: Figure, p: _Painter) -> None:
+    series, axes = _npc_panels(fig, p, 'damping')
+    if not series:
         return
-    axes = _stack(fig, 3)
+    runs = [run for run, _ in series]
     labels = (r'$\tilde F_{d,x}$ (N)', r'$\tilde F_{d,y}$ (N)', r'$\tilde M_{d,z}$ (N m)')
     units = ('N', 'N', 'N m')
     for i, ax in enumerate(axes):
@@ -398,12 +408,10 @@ def _npc_damping(fig: Figure, p: _Painter) -> None:
 
 
 def _npc_ratio(fig: Figure, p: _Painter) -> None:
-    series = _npc_series(p, 'power_ratio')
-    runs = [run for run, _ in series]
+    series, axes = _npc_panels(fig, p, 'power_ratio')
     if not series:
-        _no_npc(fig)
         return
-    axes = _stack(fig, 3)
+    runs = [run for run, _ in series]
     for i, (ax, dof) in enumerate(zip(axes, ('x', 'y', r'\varphi'), strict=True)):
         for run, ratio in series:
             ax.plot(run.t, ratio[:, i], **p.kw(run, lw=0.8))
