@@ -2,7 +2,9 @@
 
 1. The raw one-way hop: two processes ping-pong a PoseStamped, serialised (struct-packed CDR,
    raw subscriptions, a hand-built wait set: the fastest rclpy path), with the loop's QoS;
-   one-way = round trip / 2, median over --round-trips.
+   one-way = round trip / 2, median over --round-trips. Measured three ways, because on this
+   virtual machine a wake-up across CPUs costs about twice one on the same CPU: placed by the
+   scheduler (the headline figure), both processes on one CPU, and one on each CPU.
 2. The npc scenario through the four node processes with its recording (`rths run`): wall
    time per simulated step from the first sample to the last at the recorder (start-up and
    teardown excluded; they are printed too).
@@ -79,13 +81,19 @@ def peer(role: str, round_trips: int) -> None:
     rclpy.shutdown()
 
 
-def raw_hop(round_trips: int) -> list[float]:
-    """One-way hop latencies (µs) of the ping-pong."""
+def raw_hop(round_trips: int, cpus: tuple[int, int] | None = None) -> list[float]:
+    """One-way hop latencies (µs) of the ping-pong; ``cpus``: the CPU of the ping and of the pong."""
     env = {**os.environ, 'ROS_DOMAIN_ID': str(PAIR_DOMAIN), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
-    pong = subprocess.Popen([sys.executable, __file__, '--peer', 'pong', '--round-trips', str(round_trips)], env=env)
-    ping = subprocess.run([sys.executable, __file__, '--peer', 'ping', '--round-trips', str(round_trips)], env=env,
-                          capture_output=True, text=True, timeout=600, check=True)
-    pong.wait(timeout=60)
+
+    def command(role: str) -> list[str]:
+        taskset = ['taskset', '-c', str(cpus[role == 'pong'])] if cpus else []
+        return [*taskset, sys.executable, __file__, '--peer', role, '--round-trips', str(round_trips)]
+
+    pong = subprocess.Popen(command('pong'), env=env)
+    try:
+        ping = subprocess.run(command('ping'), env=env, capture_output=True, text=True, timeout=600, check=True)
+    finally:
+        pong.wait(timeout=60)
     return list(json.loads(ping.stdout.strip().splitlines()[-1])['hop_us'])
 
 
@@ -114,16 +122,22 @@ def main() -> None:
         return
     hops = raw_hop(args.round_trips)
     hop = statistics.median(hops)
+    cpus = sorted(os.sched_getaffinity(0))
+    placed = {'one CPU': (cpus[0], cpus[0]), 'two CPUs': (cpus[0], cpus[-1])} if len(cpus) > 1 else {}
+    pinned = {name: statistics.median(raw_hop(args.round_trips, pair)) for name, pair in placed.items()}
     figures = loop(args.scenario)
     step_us = figures['loop_s'] / figures['steps'] * 1e6
     rtf_loop = figures['simulated_s'] / figures['loop_s']
     rtf_run = figures['simulated_s'] / figures['run_s']
     print(f'raw one-way hop (rclpy, raw CDR, wait set): median {hop:.1f} us, mean {statistics.mean(hops):.1f} us, '
           f'p90 {sorted(hops)[int(0.9 * len(hops))]:.1f} us over {len(hops)} round trips')
+    for name, median in pinned.items():
+        print(f'raw one-way hop, both processes pinned to {name}: median {median:.1f} us')
     print(f'distributed {args.scenario} loop with recording: {figures["steps"]} steps in {figures["loop_s"]:.2f} s '
           f'= {step_us:.1f} us per step ({figures["run_s"]:.2f} s with start-up and teardown); '
           f'CPU of the five processes {figures["cpu_s"]:.1f} s')
-    print(f'step / raw hop = {step_us / hop:.2f} hops (target <= 3: {"met" if step_us <= 3 * hop else "NOT met"})')
+    print(f'step / raw hop = {step_us / hop:.2f} hops (target <= 3: {"met" if step_us <= 3 * hop else "NOT met"})'
+          + ''.join(f'; {step_us / median:.2f} hops of the hop on {name}' for name, median in pinned.items()))
     print(f'real-time factor: loop {rtf_loop:.3f}, whole run {rtf_run:.3f} '
           f'(target >= 0.25: {"met" if rtf_loop >= 0.25 else "NOT met"}; goal 1.0)')
 

@@ -62,3 +62,4 @@
       startup_timeout: 60.0     # s for discovery and the first sample
       wait_for_recorder: true   # false when starting the nodes by hand without a recorder
       record_batch: 50          # samples per burst on the record-only topics (1: publish each at once)
+      pin_cpus: true            # on a machine with fewer CPUs than processes, keep loop neighbours on one CPU

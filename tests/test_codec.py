@@ -113,3 +113,24 @@ def test_decoding_big_endian_and_other_frames():
         cdr.decode_stamped(b'\x00\x01\x00\x00', 6)
     with pytest.raises(cdr.CdrError, match='encapsulation'):
         cdr.decode_stamped(b'\x00\x07\x00\x00' + bytes(80), 6)
+
+
+def test_a_node_input_reader_decodes_every_layout_like_decode_stamped():
+    """The precompiled fast path after the first message must never change what is decoded."""
+    reader = cdr.StampedReader(7)
+    world = cdr.StampedLayout('world', 7)
+    values = (0.1, -0.2, 0.0, 0.0, 0.0, math.sin(0.2), math.cos(0.2))
+    for k in range(3):  # the first builds the fast path, the others use it
+        assert reader.decode(world.encode(k * 100_000 + 3 * 10**9, values)) == (k * 100_000 + 3 * 10**9, values)
+    other = cdr.StampedLayout('earth', 7).encode(7, values)  # same size, other frame_id
+    assert len(other) == world.size
+    assert reader.decode(other) == (7, values)
+    longer = cdr.StampedLayout('rths/interface_point', 7).encode(8, values)
+    assert reader.decode(longer) == (8, values)
+    msg = TYPESTORE.deserialize_cdr(world.encode(9, values), 'geometry_msgs/msg/PoseStamped')
+    big = TYPESTORE.serialize_cdr(msg, 'geometry_msgs/msg/PoseStamped', little_endian=False)
+    assert reader.decode(big) == (9, values)
+    assert cdr.stamp_of(big) == 9
+    with pytest.raises(cdr.CdrError, match='encapsulation'):
+        reader.decode(b'\x00\x07\x00\x00' + bytes(world.size - 4))
+    assert reader.decode(world.encode(10, values)) == (10, values)  # and back on the fast path

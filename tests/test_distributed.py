@@ -22,6 +22,7 @@ from conftest import ROOT, STUDY
 from rosbags.rosbag2 import Reader
 
 from rths_bringup.compare import compare_bags
+from rths_bringup.launcher import NODES, cpu_placement
 from rths_common import cdr
 
 pytestmark = pytest.mark.ros
@@ -238,6 +239,11 @@ def test_ctrl_c_stops_every_process_and_keeps_the_bag(tmp_path, short_reference,
     out = tmp_path / 'ctrl-c'
     proc = start(out)
     wait_until_running(out, proc)
+    placement = cpu_placement(True, sorted(os.sched_getaffinity(0)))
+    for name, module in [*NODES.items(), ('recorder', 'rths_bringup.recorder')]:  # while they run
+        pid = pid_of(out, module)
+        assert os.sched_getaffinity(pid) == ({placement[name]} if placement else os.sched_getaffinity(0))
+        assert (os.sched_getscheduler(pid) == os.SCHED_IDLE) == (name == 'recorder')
     proc.send_signal(signal.SIGINT)
     code, _ = ended(proc)
     assert code == 1
@@ -246,4 +252,15 @@ def test_ctrl_c_stops_every_process_and_keeps_the_bag(tmp_path, short_reference,
     assert summary['reason'].startswith('stopped by SIGINT after ')
     counts = assert_prefix_of_reference(out, short_reference)
     assert min(counts.values()) == summary['samples'] > 500
+    assert summary['extra']['cpu_placement'] == placement
     assert not processes_of(out)
+
+
+def test_loop_neighbours_share_a_cpu_only_where_cpus_are_scarce():
+    two = cpu_placement(True, [2, 5])
+    assert two == {'num_node': 2, 'npc_node': 2, 'transfer_node': 5, 'exp_node': 5, 'recorder': 5}
+    assert cpu_placement(True, [0, 1, 2, 3]) == {**dict.fromkeys(('num_node', 'npc_node'), 0),
+                                                 **dict.fromkeys(('transfer_node', 'exp_node', 'recorder'), 1)}
+    assert cpu_placement(True, list(range(5))) == {}  # a CPU for every process: the scheduler places them
+    assert cpu_placement(True, [0]) == {}
+    assert cpu_placement(False, [0, 1]) == {}

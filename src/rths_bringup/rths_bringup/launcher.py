@@ -52,7 +52,11 @@ DOMAIN_LOCKS = Path(os.environ.get('RTHS_DOMAIN_LOCK_DIR', Path(tempfile.gettemp
 MAX_DOMAIN_ID = 232  # Fast DDS's default port mapping ends here
 STOP_GRACE_S = 8.0  # longer than a node's own teardown watchdog (rths_common.ros)
 RECORDER_NICE = 10
-"""The recorder is off the loop's critical path: the scheduler should prefer the nodes."""
+"""The recorder is off the loop's critical path: the scheduler should prefer the nodes. It also asks
+for SCHED_IDLE (it then runs only on time no node wants; measured 5 % faster); the nice value is
+what is left where that is refused."""
+CPU_GROUPS = (('num_node', 'npc_node'), ('transfer_node', 'exp_node', RECORDER))
+"""Processes kept together on one CPU when there are fewer CPUs than processes (`cpu_placement`)."""
 LOGS = 'logs'
 
 
@@ -86,11 +90,32 @@ def domain(requested: int | None) -> Iterator[int]:
     raise LaunchError('every ROS_DOMAIN_ID 1..232 is held by another rths run')
 
 
-def _die_with_parent(nice: int = 0) -> None:
+def cpu_placement(pin: bool, cpus: Sequence[int]) -> dict[str, int]:
+    """The CPU each process of the run is kept on; empty where the scheduler should place them.
+
+    On a machine with fewer CPUs than the loop has processes (2 here), neighbours in the
+    loop share a CPU: transfer_node passes q'_IP to exp_node and npc_node passes F_m^NPC to
+    num_node without crossing CPUs (a wake-up across CPUs costs twice as much here: 79 against
+    42 us per hop), while the two halves of the loop, each with one of the two samples in
+    flight, run on their own CPU. The recorder, idle-priority, shares the second CPU: the best
+    of the three places measured (bench/loop.py). Measured 10-15 % more steps per second than
+    leaving the placement to the scheduler; with as many CPUs as processes nothing is pinned.
+    """
+    if not pin or len(cpus) < len(CPU_GROUPS) or len(cpus) > len(NODES):
+        return {}
+    return {name: cpus[i] for i, group in enumerate(CPU_GROUPS) for name in group}
+
+
+def _die_with_parent(nice: int = 0, cpu: int | None = None) -> None:
     """In the child: own process group (Ctrl-C reaches only the launcher), SIGTERM if the launcher dies."""
     os.setsid()
     if nice:
         os.nice(nice)
+        with contextlib.suppress(OSError, AttributeError):
+            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    if cpu is not None:
+        with contextlib.suppress(OSError):
+            os.sched_setaffinity(0, {cpu})
     with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
@@ -128,6 +153,8 @@ class Graph:
     out: Path
     env: dict[str, str]
     namespace: str
+    placement: dict[str, int] = field(default_factory=dict)
+    """CPU of each process, see `cpu_placement`."""
     children: dict[str, Child] = field(default_factory=dict)
     events: queue.Queue[dict[str, Any]] = field(default_factory=queue.Queue)
     counts: dict[str, int] = field(default_factory=dict)
@@ -140,7 +167,7 @@ class Graph:
         handle = log.open('wb')
         proc = subprocess.Popen(list(command), env=self.env, stdout=subprocess.PIPE if stdout_pipe else handle,
                                 stderr=handle, stdin=subprocess.DEVNULL, cwd=self.out,
-                                preexec_fn=lambda: _die_with_parent(nice))  # noqa: PLW1509 - session and nice only
+                                preexec_fn=lambda: _die_with_parent(nice, self.placement.get(name)))  # noqa: PLW1509 - session, priority, CPU only
         handle.close()
         child = Child(name, proc, log)
         self.children[name] = child
@@ -272,7 +299,8 @@ def launch(params: Parameters, out: Path, *, scenario: str, storage: str, domain
         env = {**os.environ, 'ROS_DOMAIN_ID': str(chosen), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
                'ROS_LOG_DIR': str((out / LOGS / 'ros').resolve()), STATUS_DIR_ENV: str((out / LOGS).resolve()),
                'PYTHONUNBUFFERED': '1', 'RCUTILS_COLORIZED_OUTPUT': '0'}
-        graph = Graph(out.resolve(), env, namespace)
+        graph = Graph(out.resolve(), env, namespace,
+                      cpu_placement(params.ros.pin_cpus, sorted(os.sched_getaffinity(0))))
         try:
             fault = _run(graph, params, params_file.resolve(), namespace, storage, replace, samples, dt, stop,
                          progress, start)
@@ -440,7 +468,8 @@ def _summary(params: Parameters, graph: Graph, fault: Fault | None, stop: StopRe
         storage=storage, parameter_files=parameter_files, overrides=overrides,
         final_state=_final_state(graph.out / BAG_DIR, graph.namespace, params.run.dt) if samples else {},
         initial_state=initial,
-        extra={'domain_id': domain_id, 'messages_per_topic': graph.counts, **_loop_timing(graph, simulated),
+        extra={'domain_id': domain_id, 'cpu_placement': graph.placement,
+               'messages_per_topic': graph.counts, **_loop_timing(graph, simulated),
                'cpu_s': {**{n: (r or {}).get('cpu_s') for n, r in statuses.items()},
                          RECORDER: (graph.recorder_done or {}).get('cpu_s')},
                'fault': None if fault is None else fault.__dict__,

@@ -109,9 +109,49 @@ def decode_stamped(data: bytes | memoryview, n_doubles: int) -> tuple[int, str, 
     return sec * NS_PER_S + nanosec, frame_id, values
 
 
+class StampedReader:
+    """Stamps and doubles of one stream of Header + ``n_doubles`` float64 messages (a node's input).
+
+    A stream keeps the layout of its first message (one producer, one frame_id), so after
+    the first, a message of that layout is decoded by one precompiled struct: the input
+    path runs once per sample and hop, and `decode_stamped` costs several times as much.
+    Anything else still goes through `decode_stamped`.
+    """
+
+    def __init__(self, n_doubles: int) -> None:
+        self.n_doubles = n_doubles
+        self._fast: struct.Struct | None = None
+        self._signature = b''
+        """String length and frame_id bytes of the layout the fast path accepts."""
+
+    def decode(self, data: bytes | memoryview) -> tuple[int, tuple[float, ...]]:
+        """(stamp in ns, doubles) of one message."""
+        if not isinstance(data, bytes):
+            data = bytes(data)
+        fast = self._fast
+        if (fast is not None and len(data) == fast.size and data.startswith(_LITTLE)
+                and data.startswith(self._signature, _HEADER + 8)):
+            fields = fast.unpack(data)
+            return fields[0] * NS_PER_S + fields[1], fields[2:]
+        stamp, frame_id, values = decode_stamped(data, self.n_doubles)
+        layout = StampedLayout(frame_id, self.n_doubles)
+        if fast is None and data.startswith(_LITTLE) and len(data) == layout.size:
+            self._signature = struct.pack('<I', len(layout._fid)) + layout._fid
+            gap = layout.values_offset - _HEADER - 8
+            self._fast = struct.Struct(f'<{_HEADER}xiI{gap}x{self.n_doubles}d')
+        return stamp, values
+
+
+_STAMP = {_LITTLE: struct.Struct('<iI'), _BIG: struct.Struct('>iI')}
+
+
 def stamp_of(data: bytes | memoryview) -> int:
     """The header stamp (ns) of a serialised stamped message, or the time of a Clock."""
-    sec, nanosec = struct.unpack_from(_byte_order(data) + 'iI', data, _HEADER)
+    unpacker = _STAMP.get(bytes(data[:4]))
+    if unpacker is None:
+        _byte_order(data)  # raises, naming the encapsulation
+    assert unpacker is not None
+    sec, nanosec = unpacker.unpack_from(data, _HEADER)
     return int(sec) * NS_PER_S + int(nanosec)
 
 

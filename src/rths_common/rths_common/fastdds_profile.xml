@@ -16,6 +16,12 @@
       <!-- acknowledgements every 20 ms instead of 3 s: histories stay short and the final
            wait for acknowledgement takes milliseconds -->
       <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
+      <!-- Fast DDS' default 0 s lets the suppression timer fire at once, so that every sample
+           re-arms it and wakes the participant's event thread: one extra thread wake-up per
+           sample and reader. 10 ms arms it once per 10 ms (a repair request for a sample
+           younger than 10 ms is ignored and repeated at the next heartbeat). Measured +15 %
+           steps per second. -->
+      <nackSupressionDuration><sec>0</sec><nanosec>10000000</nanosec></nackSupressionDuration>
     </times>
   </data_writer>
 </profiles>

@@ -158,6 +158,8 @@ class RosParams:
     wait_for_recorder: bool = _p('', 'publishers also wait for a recorder to match before the first sample')
     record_batch: int = _p('samples', 'record-only topics (/clock, states, contact forces, NPC diagnostics) are '
                            'published in batches of this many samples; 1 publishes each at once', 'positive')
+    pin_cpus: bool = _p('', 'with fewer CPUs than the loop has processes, the launcher keeps loop neighbours '
+                        'on one CPU (rths_bringup.launcher.cpu_placement); false leaves it to the scheduler')
 
 
 @dataclass(frozen=True)

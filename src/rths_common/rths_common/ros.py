@@ -105,9 +105,8 @@ class _Input:
     subscription: Any
     handle: Any
     msg_class: Any
-    queue: deque[bytes]
+    reader: cdr.StampedReader
     next_stamp: int
-    n_doubles: int
 
 
 class LockstepNode:
@@ -148,8 +147,8 @@ class LockstepNode:
         for topic in inputs:
             cls = msg_class(topic.msgtype)
             sub = self.node.create_subscription(cls, topic.name, _never_called, LOOP_QOS, raw=True)
-            self._inputs[topic.name] = _Input(topic, sub, sub.handle, cls, deque(), 0,
-                                              cdr.DOUBLES.get(topic.msgtype, 0))
+            reader = cdr.StampedReader(cdr.DOUBLES[topic.msgtype])  # inputs are Header + doubles, never Clock
+            self._inputs[topic.name] = _Input(topic, sub, sub.handle, cls, reader, 0)
         self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.node.context.handle)
         self.last_stamp = -1
         self.report: dict[str, object] = {}
@@ -226,24 +225,26 @@ class LockstepNode:
             handle, data = self._pending.popleft()
             handle.publish_raw(data)
 
-    def _flush_while_idle(self, entry: _Input) -> None:
+    def _flush_while_idle(self, entry: _Input) -> tuple[float, ...] | None:
         """Publish gathered record-only samples in bursts, while the awaited input has not arrived.
 
         A burst keeps the recorder's receiving thread awake across its messages (one wake-up
         instead of one per message); doing it only while the node would wait anyway keeps the
-        bursts off the loop's critical path.
+        bursts off the loop's critical path. Returns the input's sample if it arrived meanwhile.
         """
         if not self._draining and len(self._pending) < self._batch_limit:
-            return
+            return None
         self._draining = True
         pending = self._pending
         while pending:
             for _ in range(min(FLUSH_CHUNK, len(pending))):
                 handle, data = pending.popleft()
                 handle.publish_raw(data)
-            if self._take(entry):
-                return
+            values = self._take(entry)
+            if values is not None:
+                return values
         self._draining = False
+        return None
 
     def publish_pose(self, topic: str, k: int, pose: Pose2) -> None:
         """A planar pose (MODEL.md §1)."""
@@ -266,13 +267,14 @@ class LockstepNode:
         meanwhile do not wake the node; they wait in their readers until asked for.
         """
         entry = self._inputs[topic]
-        if not entry.queue and not self._take(entry):
-            self._flush_while_idle(entry)
-        if not entry.queue:
+        values = self._take(entry)
+        if values is None:
+            values = self._flush_while_idle(entry)
+        if values is None:
             timeout = self.timeout_ns if entry.next_stamp else self.startup_timeout_ns
             deadline = time.monotonic_ns() + timeout
             ws = self._wait_set
-            while not entry.queue:
+            while values is None:
                 self._check_signal()
                 now = time.monotonic_ns()
                 if now > deadline:
@@ -284,11 +286,7 @@ class LockstepNode:
                 ws.clear_entities()
                 ws.add_subscription(entry.handle)
                 ws.wait(min(deadline - now, WAIT_SLICE_NS))
-                self._take(entry)
-        data = entry.queue.popleft()
-        if entry.n_doubles == 0:
-            return ()
-        values = cdr.decode_stamped(data, entry.n_doubles)[2]
+                values = self._take(entry)
         if not math.isfinite(sum(values)):
             raise LockstepError('refused', f'{self.name}: {self._resolved(entry)} at t_k = '
                                 f'{k * self.dt_ns * 1e-9:.4f} s from {NODE_OF[entry.topic.producer]} carries a '
@@ -306,25 +304,27 @@ class LockstepNode:
     def _resolved(self, entry: _Input) -> str:
         return entry.topic.resolve(self.node.get_namespace())
 
-    def _take(self, entry: _Input) -> int:
-        """Take what has arrived on one input, checking each stamp on arrival; returns how many."""
-        taken_count = 0
-        while (taken := entry.handle.take_message(entry.msg_class, True)) is not None:
-            data = taken[0]
-            stamp = cdr.stamp_of(data)
-            if stamp != entry.next_stamp:
-                expected = entry.next_stamp
-                kind = ('a duplicate of the last sample' if stamp == expected - self.dt_ns else
-                        'an out-of-order (older) sample' if stamp < expected else 'a gap (samples missing)')
-                raise LockstepError(
-                    'refused', f'{self.name}: refused {kind} on {self._resolved(entry)} from '
-                    f'{NODE_OF[entry.topic.producer]}: stamp {stamp * 1e-9:.4f} s where '
-                    f't_k = {expected * 1e-9:.4f} s was due', topic=self._resolved(entry),
-                    stamp_ns=stamp, expected_ns=expected)
-            entry.next_stamp = stamp + self.dt_ns
-            entry.queue.append(data)
-            taken_count += 1
-        return taken_count
+    def _take(self, entry: _Input) -> tuple[float, ...] | None:
+        """The doubles of the input's next sample if it has arrived (its stamp checked), else None.
+
+        One sample at a time: the lock-step never needs more, and asking the reader once more
+        only to hear that it is empty would cost a call per sample.
+        """
+        taken = entry.handle.take_message(entry.msg_class, True)
+        if taken is None:
+            return None
+        stamp, values = entry.reader.decode(taken[0])
+        if stamp != entry.next_stamp:
+            expected = entry.next_stamp
+            kind = ('a duplicate of the last sample' if stamp == expected - self.dt_ns else
+                    'an out-of-order (older) sample' if stamp < expected else 'a gap (samples missing)')
+            raise LockstepError(
+                'refused', f'{self.name}: refused {kind} on {self._resolved(entry)} from '
+                f'{NODE_OF[entry.topic.producer]}: stamp {stamp * 1e-9:.4f} s where '
+                f't_k = {expected * 1e-9:.4f} s was due', topic=self._resolved(entry),
+                stamp_ns=stamp, expected_ns=expected)
+        entry.next_stamp = stamp + self.dt_ns
+        return values
 
     def _check_signal(self) -> None:
         if self.stop_signal is not None:
