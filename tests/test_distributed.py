@@ -6,6 +6,7 @@ started and leaves no Fast DDS shared-memory file behind.
 
 from __future__ import annotations
 
+import fcntl
 import itertools
 import json
 import math
@@ -254,6 +255,18 @@ def test_ctrl_c_stops_every_process_and_keeps_the_bag(tmp_path, short_reference,
     assert min(counts.values()) == summary['samples'] > 500
     assert summary['extra']['cpu_placement'] == placement
     assert not processes_of(out)
+
+
+def test_a_domain_another_run_holds_is_refused(tmp_path):
+    env = {**os.environ, 'RTHS_DOMAIN_LOCK_DIR': str(tmp_path / 'locks')}
+    (tmp_path / 'locks').mkdir()
+    with (tmp_path / 'locks' / '77.lock').open('w') as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a running rths run holds its domain
+        done = subprocess.run([*RTHS, 'run', '-s', 'npc', '-o', str(tmp_path / 'run'), '--domain-id', '77'],
+                              check=False, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert '--domain-id 77: another rths run is using this ROS_DOMAIN_ID' in done.stderr
+    assert not (tmp_path / 'run' / 'logs' / 'num_node.log').exists()  # nothing was started
 
 
 def test_loop_neighbours_share_a_cpu_only_where_cpus_are_scarce():

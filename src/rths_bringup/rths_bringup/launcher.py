@@ -66,15 +66,19 @@ class LaunchError(RuntimeError):
 
 @contextlib.contextmanager
 def domain(requested: int | None) -> Iterator[int]:
-    """A ROS_DOMAIN_ID for the run: the requested one, or one no other rths run holds (a lock file per id)."""
+    """A ROS_DOMAIN_ID for the run, locked while it runs: the requested one, or one no other rths run holds.
+
+    A requested id that another rths run holds is refused: two runs on one domain would read each
+    other's samples (the nodes refuse them as gaps, but the run is lost).
+    """
+    DOMAIN_LOCKS.mkdir(parents=True, exist_ok=True)
     if requested is not None:
         if not 0 <= requested <= MAX_DOMAIN_ID:
             raise LaunchError(f'--domain-id {requested}: must be within 0..{MAX_DOMAIN_ID}')
-        yield requested
-        return
-    DOMAIN_LOCKS.mkdir(parents=True, exist_ok=True)
-    candidates = list(range(1, MAX_DOMAIN_ID + 1))
-    random.shuffle(candidates)
+        candidates = [requested]
+    else:
+        candidates = list(range(1, MAX_DOMAIN_ID + 1))
+        random.shuffle(candidates)
     for candidate in candidates:
         handle = (DOMAIN_LOCKS / f'{candidate}.lock').open('w')
         try:
@@ -87,6 +91,9 @@ def domain(requested: int | None) -> Iterator[int]:
         finally:
             handle.close()
         return
+    if requested is not None:
+        raise LaunchError(f'--domain-id {requested}: another rths run is using this ROS_DOMAIN_ID; '
+                          'choose another or leave the option out')
     raise LaunchError('every ROS_DOMAIN_ID 1..232 is held by another rths run')
 
 
