@@ -244,7 +244,7 @@ def test_ctrl_c_stops_every_process_and_keeps_the_bag(tmp_path, short_reference,
     for name, module in [*NODES.items(), ('recorder', 'rths_bringup.recorder')]:  # while they run
         pid = pid_of(out, module)
         assert os.sched_getaffinity(pid) == ({placement[name]} if placement else os.sched_getaffinity(0))
-        assert (os.sched_getscheduler(pid) == os.SCHED_IDLE) == (name == 'recorder')
+        assert os.sched_getscheduler(pid) == (os.SCHED_IDLE if name == 'recorder' else os.SCHED_BATCH)
     proc.send_signal(signal.SIGINT)
     code, _ = ended(proc)
     assert code == 1

@@ -151,6 +151,8 @@ class LockstepNode:
             self._inputs[topic.name] = _Input(topic, sub, sub.handle, cls, reader, 0)
         self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.node.context.handle)
         self.last_stamp = -1
+        self.loop_started: float | None = None
+        """When the first sample could go out (time.monotonic), for the node's loop time in its status."""
         self.report: dict[str, object] = {}
         """What the node wants in its status besides how it ended (e.g. the initial state)."""
 
@@ -183,6 +185,7 @@ class LockstepNode:
         # Matched is not yet settled: a sample published the moment a match is reported was lost
         # at times here (twice in some fifty runs, never repaired), so let discovery finish.
         time.sleep(SETTLE_S)
+        self.loop_started = time.monotonic()
 
     def _wait_for_readers_of_outputs(self, wanted_of: Callable[[Topic], int], deadline: int, extra: str) -> None:
         for topic in TOPICS:
@@ -403,6 +406,8 @@ def run_node(name: str, build: Callable[[list[str] | None], LockstepNode], args:
             node.run()
         node.finish()
         node.report['cpu_s'] = time.process_time()
+        if node.loop_started is not None:
+            node.report['loop_s'] = time.monotonic() - node.loop_started
         write_status(name, 'finished', f'{name}: all {node.samples} samples', last_sample=node.last_stamp,
                      **node.report)
         code = EXIT_FINISHED
