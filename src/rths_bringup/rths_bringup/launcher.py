@@ -1,9 +1,10 @@
 """The launcher of the distributed loop: four nodes and a recorder, each its own process (ARCHITECTURE.md).
 
 There is no ``ros2 launch`` here, so this does its job: it gives the run its own
-ROS_DOMAIN_ID and localhost-only discovery, starts the recorder and then the
-nodes with the run's resolved parameter file, shows progress, and ends every
-process it started. A node that dies, hangs or refuses its input ends the run:
+ROS_DOMAIN_ID and localhost-only discovery, starts the nodes with the run's
+resolved parameter file and, once they are connected, the recorder (the nodes
+wait for it before the first sample), chooses each process' scheduling and CPU,
+shows progress, and ends every process it started. A node that dies, hangs or refuses its input ends the run:
 the others are stopped, the recorder closes the bag with every sample it got,
 and the summary names the node and the last t_k it published.
 """
