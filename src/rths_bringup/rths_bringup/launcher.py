@@ -4,9 +4,10 @@ There is no ``ros2 launch`` here, so this does its job: it gives the run its own
 ROS_DOMAIN_ID and localhost-only discovery, starts the nodes with the run's
 resolved parameter file and, once they are connected, the recorder (the nodes
 wait for it before the first sample), chooses each process' scheduling and CPU,
-shows progress, and ends every process it started. A node that dies, hangs or refuses its input ends the run:
-the others are stopped, the recorder closes the bag with every sample it got,
-and the summary names the node and the last t_k it published.
+shows progress, and ends every process it started. A node that dies, hangs or
+refuses its input ends the run: the others are stopped, the recorder closes the
+bag with every sample it got, and the summary names the node and the last t_k
+it published.
 """
 
 from __future__ import annotations
@@ -183,9 +184,10 @@ class Graph:
         """Start one process with its log file (``nice``, ``batch``: see `_die_with_parent`)."""
         log = self.out / LOGS / f'{name}.log'
         handle = log.open('wb')
+        cpu = self.placement.get(name)
         proc = subprocess.Popen(list(command), env=self.env, stdout=subprocess.PIPE if stdout_pipe else handle,
                                 stderr=handle, stdin=subprocess.DEVNULL, cwd=self.out,
-                                preexec_fn=lambda: _die_with_parent(nice, self.placement.get(name), batch))  # noqa: PLW1509 - session, priority, CPU only
+                                preexec_fn=lambda: _die_with_parent(nice, cpu, batch))  # noqa: PLW1509 - no locks taken
         handle.close()
         child = Child(name, proc, log)
         self.children[name] = child
