@@ -128,23 +128,26 @@ def read_topics(path: Path, required: Iterable[str], optional: Iterable[str] = (
     return decode_topics(path, raws, types), truncated
 
 
-def read_raw(path: Path, required: Iterable[str], optional: Iterable[str] = ()) -> tuple[Raws, dict[str, str],
-                                                                                          str | None]:
+def read_raw(path: Path, required: Iterable[str], optional: Iterable[str] | None = ()) -> tuple[
+        Raws, dict[str, str], str | None]:
     """Serialised messages per topic (in file order), their types, and a note if the file is truncated.
+
+    ``optional`` None reads every topic of the bag.
 
     MCAP files are read chunk by chunk with the `mcap` library and their message records parsed
     directly (some ten times faster than per-message reading); a file cut short is read up to
     where it ends. sqlite3 bags are read with `rosbags`.
     """
     needed = list(required)
+    wanted = None if optional is None else set(needed) | set(optional)
     folder = path / 'bag' if (path / 'bag').is_dir() else path
     files = sorted(folder.glob('*.mcap'))
     if files:
-        raws, types, truncated = _read_mcap(files, set(needed) | set(optional))
+        raws, types, truncated = _read_mcap(files, wanted)
     else:
         with open_reader(path) as reader:
             types = {c.topic: c.msgtype for c in reader.connections}
-            raws = {name: [] for name in types if name in set(needed) | set(optional)}
+            raws = {name: [] for name in types if wanted is None or name in wanted}
             for conn, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic in raws]):
                 raws[conn.topic].append(raw)
         truncated = None
@@ -162,7 +165,7 @@ _MAGIC = b'\x89MCAP0\r\n'
 _CHUNK_TIMES = struct.Struct('<QQQI')  # start, end, uncompressed size, crc
 
 
-def _read_mcap(files: list[Path], wanted: set[str]) -> tuple[Raws, dict[str, str], str | None]:
+def _read_mcap(files: list[Path], wanted: set[str] | None) -> tuple[Raws, dict[str, str], str | None]:
     """Top-level MCAP records of each file: schemas, channels and chunks (indexes and summary skipped)."""
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, int]] = {}
@@ -196,18 +199,18 @@ def _read_mcap(files: list[Path], wanted: set[str]) -> tuple[Raws, dict[str, str
 
 
 def _read_definition(opcode: int, body: bytes, schemas: dict[int, str], channels: dict[int, tuple[str, int]],
-                     raws: Raws, wanted: set[str]) -> None:
+                     raws: Raws, wanted: set[str] | None) -> None:
     record_type = Schema if opcode == Opcode.SCHEMA else Channel
     _note(record_type.read(ReadDataStream(io.BytesIO(body))), schemas, channels, raws, wanted)
 
 
 def _note(record: object, schemas: dict[int, str], channels: dict[int, tuple[str, int]], raws: Raws,
-          wanted: set[str]) -> None:
+          wanted: set[str] | None) -> None:
     if isinstance(record, Schema):
         schemas[record.id] = record.name
     elif isinstance(record, Channel):
         channels[record.id] = (record.topic, record.schema_id)
-        if record.topic in wanted:
+        if wanted is None or record.topic in wanted:
             raws.setdefault(record.topic, [])
 
 
@@ -222,7 +225,7 @@ def _chunk_bytes(compression: str, data: bytes, size: int) -> bytes:
 
 
 def _parse_chunk(data: bytes, schemas: dict[int, str], channels: dict[int, tuple[str, int]], raws: Raws,
-                 wanted: set[str]) -> None:
+                 wanted: set[str] | None) -> None:
     view, end, i = memoryview(data), len(data), 0
     unpack = _MESSAGE.unpack_from
     topic_of = {cid: raws[topic] for cid, (topic, _) in channels.items() if topic in raws}

@@ -242,7 +242,10 @@ def clean_shm() -> None:
 @click.argument('run_b', type=click.Path(path_type=Path, exists=True, file_okay=False))
 def compare(run_a: Path, run_b: Path) -> None:
     """Compare two runs' bags message for message (stamps and doubles bit for bit); exit 1 if they differ."""
-    result = compare_bags(run_a, run_b)
+    try:
+        result = compare_bags(run_a, run_b)
+    except BagError as err:
+        raise UsageFailure(str(err)) from err
     if result.identical:
         console.print(f'[green]identical[/]: {result.messages} messages on {len(result.topics)} topics')
         sys.exit(0)

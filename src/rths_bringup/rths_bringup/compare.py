@@ -6,7 +6,7 @@ import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rths_bringup.bag import open_reader
+from rths_bringup.bag import BagError, Raws, read_raw
 from rths_common import cdr
 
 
@@ -31,16 +31,15 @@ class Comparison:
     differences: list[TopicDifference] = field(default_factory=list)
 
 
-def _messages(path: Path) -> tuple[dict[str, str], dict[str, list[bytes]]]:
-    with open_reader(path) as reader:
-        types = {c.topic: c.msgtype for c in reader.connections}
-        raws: dict[str, list[bytes]] = {topic: [] for topic in types}
-        for conn, _, raw in reader.messages():
-            raws[conn.topic].append(bytes(raw))
+def _messages(path: Path) -> tuple[dict[str, str], Raws]:
+    """Every topic's type and serialised messages; a file cut short cannot be compared."""
+    raws, types, truncated = read_raw(path, [], None)
+    if truncated:
+        raise BagError(f'{path}: {truncated}')
     return types, raws
 
 
-def _values(msgtype: str, raw: bytes) -> tuple[int, tuple[float, ...]]:
+def _values(msgtype: str, raw: bytes | memoryview) -> tuple[int, tuple[float, ...]]:
     if msgtype == cdr.CLOCK:
         return cdr.stamp_of(raw), ()
     stamp, _, values = cdr.decode_stamped(raw, cdr.DOUBLES[msgtype])
