@@ -29,7 +29,7 @@ import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Literal
 
 from rths_bringup.bag import read_topics
 from rths_bringup.runs import BAG_DIR, PARAMS_FILE, ProgressCallback, Status, StopRequest, Summary, versions
@@ -53,10 +53,8 @@ RECORDER = 'recorder'
 DOMAIN_LOCKS = Path(os.environ.get('RTHS_DOMAIN_LOCK_DIR', Path(tempfile.gettempdir()) / 'rths-domains'))
 MAX_DOMAIN_ID = 232  # Fast DDS's default port mapping ends here
 STOP_GRACE_S = 8.0  # longer than a node's own teardown watchdog (rths_common.ros)
-RECORDER_NICE = 10
-"""The recorder is off the loop's critical path: the scheduler should prefer the nodes. It also asks
-for SCHED_IDLE (it then runs only on time no node wants; measured 5 % faster); the nice value is
-what is left where that is refused."""
+IDLE_NICE = 10
+"""Where SCHED_IDLE is refused, an 'idle' process is at least niced (see `_die_with_parent`)."""
 CPU_GROUPS = (('num_node', 'npc_node'), ('transfer_node', 'exp_node', RECORDER))
 """Processes kept together on one CPU when there are fewer CPUs than processes (`cpu_placement`)."""
 LOGS = 'logs'
@@ -115,22 +113,25 @@ def cpu_placement(pin: bool, cpus: Sequence[int]) -> dict[str, int]:
     return {name: cpus[i] for i, group in enumerate(CPU_GROUPS) for name in group}
 
 
-def _die_with_parent(nice: int = 0, cpu: int | None = None, batch: bool = False) -> None:
+Policy = Literal['default', 'batch', 'idle']
+
+
+def _die_with_parent(policy: Policy = 'default', cpu: int | None = None) -> None:
     """In the child: own process group (Ctrl-C reaches only the launcher), SIGTERM if the launcher dies.
 
-    ``batch``: SCHED_BATCH, which a woken thread never preempts. A node's work between two waits
-    is some tens of microseconds; letting it finish instead of switching to each thread its
-    samples wake (a reader's receive thread on the same CPU) saves two context switches per
-    preemption: measured 8 % more steps per second and less CPU.
+    ``policy`` 'batch': SCHED_BATCH, which a woken thread never preempts. A node's work between
+    two waits is some tens of microseconds; letting it finish instead of switching to each
+    thread its samples wake (a reader's receive thread on the same CPU) saves two context
+    switches per preemption: measured 8 % more steps per second and less CPU.
+    'idle' (the recorder, off the critical path): SCHED_IDLE, so it runs only on time no node
+    wants (measured 5 % faster than nice 10 alone), niced in case that is refused.
     """
     os.setsid()
-    if batch:
+    if policy == 'idle':
+        os.nice(IDLE_NICE)
+    if policy != 'default':
         with contextlib.suppress(OSError, AttributeError):
-            os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
-    if nice:
-        os.nice(nice)
-        with contextlib.suppress(OSError, AttributeError):
-            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+            os.sched_setscheduler(0, os.SCHED_BATCH if policy == 'batch' else os.SCHED_IDLE, os.sched_param(0))
     if cpu is not None:
         with contextlib.suppress(OSError):
             os.sched_setaffinity(0, {cpu})
@@ -179,15 +180,15 @@ class Graph:
     last: dict[str, int] = field(default_factory=dict)
     recorder_done: dict[str, Any] | None = None
 
-    def start(self, name: str, command: Sequence[str], stdout_pipe: bool = False, nice: int = 0,
-              batch: bool = False) -> Child:
-        """Start one process with its log file (``nice``, ``batch``: see `_die_with_parent`)."""
+    def start(self, name: str, command: Sequence[str], stdout_pipe: bool = False,
+              policy: Policy = 'default') -> Child:
+        """Start one process with its log file (``policy``: see `_die_with_parent`)."""
         log = self.out / LOGS / f'{name}.log'
         handle = log.open('wb')
         cpu = self.placement.get(name)
         proc = subprocess.Popen(list(command), env=self.env, stdout=subprocess.PIPE if stdout_pipe else handle,
                                 stderr=handle, stdin=subprocess.DEVNULL, cwd=self.out,
-                                preexec_fn=lambda: _die_with_parent(nice, cpu, batch))  # noqa: PLW1509 - no locks taken
+                                preexec_fn=lambda: _die_with_parent(policy, cpu))  # noqa: PLW1509 - no locks taken
         handle.close()
         child = Child(name, proc, log)
         self.children[name] = child
@@ -338,7 +339,8 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
          start: float) -> Fault | None:
     for name, module in NODES.items():
         # the bench's own nodes run SCHED_BATCH; a replacement (a rig's driver) keeps its own policy
-        graph.start(name, node_command(name, module, params_file, namespace, replace), batch=name not in replace)
+        graph.start(name, node_command(name, module, params_file, namespace, replace),
+                    policy='default' if name in replace else 'batch')
     deadline = time.monotonic() + params.ros.startup_timeout
     while not all((graph.out / LOGS / f'{name}.ready').exists() for name in NODES):  # the loop is connected
         for name in NODES:
@@ -355,7 +357,7 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
     recorder = graph.start(RECORDER, [sys.executable, '-m', 'rths_bringup.recorder', '--out',
                                       str(graph.out / BAG_DIR), '--storage', storage, '--ros-args',
                                       '--params-file', str(params_file), '-r', f'__ns:={namespace}'],
-                           stdout_pipe=True, nice=RECORDER_NICE)
+                           stdout_pipe=True, policy='idle')
     # no wait for the recorder here: the nodes wait for it to match, and the loop below watches it
     first_timeout: float | None = None
     finished_at: dict[str, float] = {}
