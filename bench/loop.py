@@ -1,13 +1,17 @@
 """Distributed loop speed against rclpy's raw hop latency, measured in one run on this machine.
 
 1. The raw one-way hop: two processes ping-pong a PoseStamped, serialised (struct-packed CDR,
-   raw subscriptions, a hand-built wait set: the fastest rclpy path), with the loop's QoS;
-   one-way = round trip / 2, median over --round-trips. Measured three ways, because on this
-   virtual machine a wake-up across CPUs costs about twice one on the same CPU: placed by the
-   scheduler (the headline figure), both processes on one CPU, and one on each CPU.
+   raw subscriptions, a hand-built wait set: the fastest rclpy path, the one the loop uses),
+   with the loop's QoS; one-way = round trip / 2, median over --round-trips. Measured three
+   ways, because on this virtual machine a wake-up across CPUs costs about twice one on the
+   same CPU: placed by the scheduler (the headline figure), both processes on one CPU, and one
+   on each CPU. For comparison also the plain rclpy hop: PoseStamped messages, a subscription
+   callback and `rclpy.spin_once`, as a ROS user would write it.
 2. The npc scenario through the four node processes with its recording (`rths run`): wall
    time per simulated step from the first sample to the last at the recorder (start-up and
    teardown excluded; they are printed too).
+3. The same loop without a recorder (the four nodes placed and scheduled as `rths run` does,
+   `ros.wait_for_recorder` false), timed by num_node: what the recording costs per step.
 
 Targets (issue 3): real-time factor >= 0.25, a step costing at most 3 raw hops; goal: real time.
 
@@ -31,8 +35,8 @@ PAIR_DOMAIN = 231
 LOOP_DOMAIN = 230
 
 
-def peer(role: str, round_trips: int) -> None:
-    """One side of the ping-pong (run in its own process)."""
+def peer(role: str, round_trips: int, plain: bool) -> None:
+    """One side of the ping-pong (run in its own process); ``plain``: messages and spin_once instead of raw CDR."""
     import rclpy  # noqa: PLC0415 - only in the peer processes
     from geometry_msgs.msg import PoseStamped  # noqa: PLC0415
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy  # noqa: PLC0415
@@ -47,7 +51,12 @@ def peer(role: str, round_trips: int) -> None:
     node = Node(f'bench_{role}')
     out_topic, in_topic = ('ping', 'pong') if role == 'ping' else ('pong', 'ping')
     pub = node.create_publisher(PoseStamped, out_topic, LOOP_QOS)
-    sub = node.create_subscription(PoseStamped, in_topic, lambda _m: None, LOOP_QOS, raw=True)
+    arrived: list[int] = []
+
+    def on_message(message: PoseStamped) -> None:  # only with plain: raw samples are taken from the wait set
+        arrived.append(message.header.stamp.nanosec)
+
+    sub = node.create_subscription(PoseStamped, in_topic, on_message, LOOP_QOS, raw=not plain)
     ws = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
     layout = cdr.StampedLayout('world', 7)
     while pub.get_subscription_count() < 1 or sub.get_publisher_count() < 1:
@@ -55,6 +64,10 @@ def peer(role: str, round_trips: int) -> None:
     time.sleep(0.5)
 
     def receive() -> int:
+        if plain:
+            while not arrived:
+                rclpy.spin_once(node, timeout_sec=1.0)
+            return arrived.pop()
         while True:
             taken = sub.handle.take_message(PoseStamped, True)
             if taken is not None:
@@ -63,17 +76,24 @@ def peer(role: str, round_trips: int) -> None:
             ws.add_subscription(sub.handle)
             ws.wait(1_000_000_000)
 
+    def send(k: int) -> None:
+        if plain:
+            message = PoseStamped()
+            message.header.stamp.nanosec, message.header.frame_id = k, 'world'
+            pub.publish(message)
+        else:
+            pub.handle.publish_raw(layout.encode(k, (0.0,) * 7))
+
     warm, times = 200, []
     for i in range(warm + round_trips):
         if role == 'ping':
             start = time.perf_counter_ns()
-            pub.handle.publish_raw(layout.encode(i, (0.0,) * 7))
+            send(i)
             assert receive() == i
             if i >= warm:
                 times.append(time.perf_counter_ns() - start)
         else:
-            k = receive()
-            pub.handle.publish_raw(layout.encode(k, (0.0,) * 7))
+            send(receive())
     if role == 'ping':
         print(json.dumps({'hop_us': [t / 2e3 for t in times]}), flush=True)
     pub.wait_for_all_acked()
@@ -81,13 +101,14 @@ def peer(role: str, round_trips: int) -> None:
     rclpy.shutdown()
 
 
-def raw_hop(round_trips: int, cpus: tuple[int, int] | None = None) -> list[float]:
+def raw_hop(round_trips: int, cpus: tuple[int, int] | None = None, plain: bool = False) -> list[float]:
     """One-way hop latencies (µs) of the ping-pong; ``cpus``: the CPU of the ping and of the pong."""
     env = {**os.environ, 'ROS_DOMAIN_ID': str(PAIR_DOMAIN), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
 
     def command(role: str) -> list[str]:
         taskset = ['taskset', '-c', str(cpus[role == 'pong'])] if cpus else []
-        return [*taskset, sys.executable, __file__, '--peer', role, '--round-trips', str(round_trips)]
+        return [*taskset, sys.executable, __file__, '--peer', role, '--round-trips', str(round_trips),
+                *(['--plain'] if plain else [])]
 
     pong = subprocess.Popen(command('pong'), env=env)
     try:
@@ -110,22 +131,62 @@ def loop(scenario: str) -> dict[str, float]:
             'simulated_s': steps * 1e-4, 'cpu_s': sum(v for v in summary['extra']['cpu_s'].values() if v)}
 
 
+def unrecorded_loop(scenario: str) -> float:
+    """Seconds of num_node's loop (first sample to last acknowledged) with no recorder in the graph."""
+    from rths_bringup import config  # noqa: PLC0415 - not needed by the peers
+    from rths_bringup.launcher import (  # noqa: PLC0415
+        LOGS,
+        NODES,
+        Graph,
+        clean_shared_memory,
+        cpu_placement,
+        domain,
+        node_command,
+    )
+    from rths_common.params import to_yaml  # noqa: PLC0415
+    from rths_common.ros import STATUS_DIR_ENV  # noqa: PLC0415
+
+    params, _ = config.resolve(ROOT / 'config', scenario, [], ['ros.wait_for_recorder=false'])
+    with tempfile.TemporaryDirectory() as tmp, domain(None) as domain_id:
+        out = Path(tmp)
+        (out / LOGS / 'ros').mkdir(parents=True)
+        (out / 'params.yaml').write_text(to_yaml(params), encoding='utf-8')
+        env = {**os.environ, 'ROS_DOMAIN_ID': str(domain_id), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+               'ROS_LOG_DIR': str(out / LOGS / 'ros'), STATUS_DIR_ENV: str(out / LOGS)}
+        graph = Graph(out, env, '/rths', cpu_placement(params.ros.pin_cpus, sorted(os.sched_getaffinity(0))))
+        try:
+            for name, module in NODES.items():
+                graph.start(name, node_command(name, module, out / 'params.yaml', '/rths', {}), policy='batch')
+            for child in graph.children.values():
+                child.proc.wait(timeout=1800)
+        finally:
+            graph.stop(list(NODES))
+            clean_shared_memory(env)
+        status = graph.status('num_node')
+    if status is None or status['status'] != 'finished':
+        raise RuntimeError(f'the unrecorded loop did not finish: {status}')
+    return float(status['loop_s'])
+
+
 def main() -> None:
     """Print the hop, the step, their ratio and the real-time factors."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--round-trips', type=int, default=3000)
     parser.add_argument('--scenario', default='npc')
     parser.add_argument('--peer', choices=['ping', 'pong'], help=argparse.SUPPRESS)
+    parser.add_argument('--plain', action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.peer:
-        peer(args.peer, args.round_trips)
+        peer(args.peer, args.round_trips, args.plain)
         return
     hops = raw_hop(args.round_trips)
     hop = statistics.median(hops)
     cpus = sorted(os.sched_getaffinity(0))
     placed = {'one CPU': (cpus[0], cpus[0]), 'two CPUs': (cpus[0], cpus[-1])} if len(cpus) > 1 else {}
     pinned = {name: statistics.median(raw_hop(args.round_trips, pair)) for name, pair in placed.items()}
+    plain = statistics.median(raw_hop(args.round_trips, plain=True))
     figures = loop(args.scenario)
+    unrecorded_us = unrecorded_loop(args.scenario) / figures['steps'] * 1e6
     step_us = figures['loop_s'] / figures['steps'] * 1e6
     rtf_loop = figures['simulated_s'] / figures['loop_s']
     rtf_run = figures['simulated_s'] / figures['run_s']
@@ -133,11 +194,15 @@ def main() -> None:
           f'p90 {sorted(hops)[int(0.9 * len(hops))]:.1f} us over {len(hops)} round trips')
     for name, median in pinned.items():
         print(f'raw one-way hop, both processes pinned to {name}: median {median:.1f} us')
+    print(f'plain rclpy one-way hop (PoseStamped messages, callback, spin_once): median {plain:.1f} us')
     print(f'distributed {args.scenario} loop with recording: {figures["steps"]} steps in {figures["loop_s"]:.2f} s '
           f'= {step_us:.1f} us per step ({figures["run_s"]:.2f} s with start-up and teardown); '
           f'CPU of the five processes {figures["cpu_s"]:.1f} s')
+    print(f'the same loop without a recorder: {unrecorded_us:.1f} us per step = {unrecorded_us / hop:.2f} raw hops '
+          f'(recording costs {step_us - unrecorded_us:.1f} us per step)')
     print(f'step / raw hop = {step_us / hop:.2f} hops (target <= 3: {"met" if step_us <= 3 * hop else "NOT met"})'
-          + ''.join(f'; {step_us / median:.2f} hops of the hop on {name}' for name, median in pinned.items()))
+          + ''.join(f'; {step_us / median:.2f} hops of the hop on {name}' for name, median in pinned.items())
+          + f'; {step_us / plain:.2f} plain rclpy hops')
     print(f'real-time factor: loop {rtf_loop:.3f}, whole run {rtf_run:.3f} '
           f'(target >= 0.25: {"met" if rtf_loop >= 0.25 else "NOT met"}; goal 1.0)')
 
