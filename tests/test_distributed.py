@@ -101,6 +101,7 @@ def test_distributed_bag_equals_the_in_process_bag(scenario, study_dir, tmp_path
     summary = summary_of(out)
     assert summary['engine'] == 'distributed' and summary['status'] == 'finished'
     assert summary['samples'] == 40001
+    assert summary['extra']['bag_written_by'] == 'recorder' and not (out / 'bag.journal').exists()
     result = compare_bags(out, study_dir / scenario)
     assert result.identical, result.differences
     assert result.messages == 40001 * 11
@@ -128,10 +129,10 @@ def start(out: Path, *options: str) -> subprocess.Popen[str]:
 
 
 def wait_until_running(out: Path, proc: subprocess.Popen[str], megabytes: float = 1.5) -> None:
-    """Until the recorder has written some thousand samples (the bag's first chunks)."""
-    bag = out / 'bag' / 'bag.mcap'
+    """Until the recorder has journaled some thousand samples (the bag is written from its journal at the end)."""
+    journal = out / 'bag.journal'
     deadline = time.monotonic() + 120
-    while not bag.exists() or bag.stat().st_size < megabytes * 2**20:
+    while not journal.exists() or journal.stat().st_size < megabytes * 2**20:
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline
         time.sleep(0.05)
@@ -173,6 +174,38 @@ def test_a_killed_node_ends_the_run_with_a_valid_bag(node, tmp_path, short_refer
     assert 0.05 < last_t < 1.0
     counts = assert_prefix_of_reference(out, short_reference)
     assert min(counts.values()) >= 500
+    assert not processes_of(out)
+
+
+def test_a_killed_recorder_loses_nothing_it_received(tmp_path, short_reference, clean_machine):
+    out = tmp_path / 'recorder'
+    proc = start(out)
+    wait_until_running(out, proc)
+    os.kill(pid_of(out, 'rths_bringup.recorder'), signal.SIGKILL)
+    code, _ = ended(proc)
+    assert code == 1
+    summary = summary_of(out)
+    assert summary['status'] == 'failed'
+    assert summary['reason'].startswith('recorder failed: the recorder ended early')
+    assert summary['extra']['bag_written_by'] == "launcher, from the recorder's journal"
+    counts = assert_prefix_of_reference(out, short_reference)  # the journal up to the kill, as a valid bag
+    assert min(counts.values()) >= 1000
+    assert summary['samples'] == min(counts.values())
+    assert not (out / 'bag.journal').exists()
+    assert not processes_of(out)
+
+
+def test_a_plain_rclpy_driver_replaces_the_actuator_twin(tmp_path, short_reference, clean_machine):
+    """A rig's driver knows nothing of the bench: it subscribes and publishes, and runs until it is stopped."""
+    out = tmp_path / 'driver'
+    driver = f'{sys.executable} {ROOT / "tests" / "plain_driver.py"}'
+    done = finish(rths_run(out, 'npc', *SHORT, '--node', f'transfer_node={driver}'))
+    assert done.returncode == 0, done.stderr[-2000:]
+    summary = summary_of(out)
+    assert summary['status'] == 'finished' and summary['samples'] == 10001
+    assert summary['extra']['nodes']['transfer_node']['status'] is None  # it wrote no report: the bench's nodes do
+    result = compare_bags(out, short_reference)
+    assert result.identical, result.differences
     assert not processes_of(out)
 
 

@@ -20,6 +20,7 @@ import os
 import queue
 import random
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -29,12 +30,13 @@ import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any, Literal
+from typing import IO, Any, Literal, cast
 
-from rths_bringup.bag import read_topics
+from rths_bringup.bag import Storage, read_topics
+from rths_bringup.journal import journal_of, write_bag
 from rths_bringup.runs import BAG_DIR, PARAMS_FILE, ProgressCallback, Status, StopRequest, Summary, versions
 from rths_common.params import Parameters, to_yaml
-from rths_common.ros import NODE_OF, STATUS_DIR_ENV
+from rths_common.ros import NODE_OF, RECORDER_GO_FILE, STATUS_DIR_ENV
 from rths_common.topics import (
     DEFAULT_NAMESPACE,
     EXP_STATE,
@@ -179,6 +181,8 @@ class Graph:
     counts: dict[str, int] = field(default_factory=dict)
     last: dict[str, int] = field(default_factory=dict)
     recorder_done: dict[str, Any] | None = None
+    events_seen: int = 0
+    bag_written_by: str = 'recorder'
 
     def start(self, name: str, command: Sequence[str], stdout_pipe: bool = False,
               policy: Policy = 'default') -> Child:
@@ -210,6 +214,7 @@ class Graph:
                 event = self.events.get_nowait()
             except queue.Empty:
                 return events
+            self.events_seen += 1
             if 'counts' in event:
                 self.counts, self.last = event['counts'], event['last']
             if event.get('event') == 'done':
@@ -330,6 +335,7 @@ def launch(params: Parameters, out: Path, *, scenario: str, storage: str, domain
             graph.stop([RECORDER], grace=10.0)
             graph.drain_events()
             clean_shared_memory(env)
+            _bag_from_journal(graph, storage)
     wall = time.perf_counter() - start
     return _summary(params, graph, fault, stop, scenario, storage, chosen, wall, parameter_files, overrides)
 
@@ -341,23 +347,31 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
         # the bench's own nodes run SCHED_BATCH; a replacement (a rig's driver) keeps its own policy
         graph.start(name, node_command(name, module, params_file, namespace, replace),
                     policy='default' if name in replace else 'batch')
+    # the recorder starts with the nodes (its start-up overlaps theirs) but subscribes only once the
+    # loop is connected, so that every writer serves its loop readers before the recorder
+    recorder = graph.start(RECORDER, [sys.executable, '-m', 'rths_bringup.recorder', '--out',
+                                      str(graph.out / BAG_DIR), '--storage', storage, '--ros-args',
+                                      '--params-file', str(params_file), '-r', f'__ns:={namespace}'],
+                           stdout_pipe=True, policy='idle')
+    # the loop is connected when each of the bench's own nodes has matched its peers in both directions
+    # (a replacement, a rig's driver, says nothing: its peers' matches stand for it)
+    ours = [name for name in NODES if name not in replace]
     deadline = time.monotonic() + params.ros.startup_timeout
-    while not all((graph.out / LOGS / f'{name}.ready').exists() for name in NODES):  # the loop is connected
+    while not all((graph.out / LOGS / f'{name}.ready').exists() for name in ours):
         for name in NODES:
             code = graph.children[name].proc.poll()
             if code is not None:
                 return _fault_of(graph, name, code, graph.status(name), dt)
+        if recorder.proc.poll() is not None:
+            return Fault(RECORDER, 'failed', f'the recorder ended before the loop started (see {recorder.log})')
         if time.monotonic() > deadline:
-            late = [n for n in NODES if not (graph.out / LOGS / f'{n}.ready').exists()]
+            late = [n for n in ours if not (graph.out / LOGS / f'{n}.ready').exists()]
             return Fault(late[0], 'timeout', f'{", ".join(late)} did not connect to the loop within '
                          f'{params.ros.startup_timeout} s')
         if stop.requested:
             return None
         time.sleep(0.02)
-    recorder = graph.start(RECORDER, [sys.executable, '-m', 'rths_bringup.recorder', '--out',
-                                      str(graph.out / BAG_DIR), '--storage', storage, '--ros-args',
-                                      '--params-file', str(params_file), '-r', f'__ns:={namespace}'],
-                           stdout_pipe=True, policy='idle')
+    (graph.out / LOGS / RECORDER_GO_FILE).touch()
     # no wait for the recorder here: the nodes wait for it to match, and the loop below watches it
     first_timeout: float | None = None
     finished_at: dict[str, float] = {}
@@ -384,13 +398,18 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
         if first_timeout is not None and (time.monotonic() - first_timeout > params.ros.timeout + 1.0
                                           or all(code is not None for code in ended.values())):
             return _hung_node(graph, dt)
+        driving = [name for name in replace if ended[name] is None]
+        if driving and all(ended[name] == 0 for name in ours) and _received_all(graph, samples):
+            graph.stop(driving)  # a driver runs until it is stopped: the run has every sample
+            ended.update(dict.fromkeys(driving, 0))
         if all(code == 0 for code in ended.values()):
             break
         if recorder.proc.poll() not in (None, 0) or (recorder.proc.poll() == 0 and not _complete(graph)):
             return Fault(RECORDER, 'failed', f'the recorder ended early (see {recorder.log})')
         time.sleep(0.05)
-    deadline = time.monotonic() + params.ros.timeout
-    while recorder.proc.poll() is None and time.monotonic() < deadline:  # it stops once it has every sample
+    # it stops once it has every sample and has written the bag, reporting as it writes
+    stall = Stall(params.ros.timeout)
+    while recorder.proc.poll() is None and not stall.stalled(graph.events_seen):
         graph.drain_events()
         time.sleep(0.02)
     graph.drain_events()
@@ -416,6 +435,18 @@ class Stall:
         return time.monotonic() - self._since > self.limit
 
 
+def _bag_from_journal(graph: Graph, storage: str) -> None:
+    """A recorder that ended before writing the bag (killed, or stopped while writing) left its journal: write it."""
+    bag = graph.out / BAG_DIR
+    journal = journal_of(bag)
+    if not journal.exists():
+        return
+    shutil.rmtree(bag, ignore_errors=True)  # a bag half written
+    graph.counts = write_bag(journal, bag, cast('Storage', storage), graph.namespace)
+    journal.unlink()
+    graph.bag_written_by = "launcher, from the recorder's journal"
+
+
 def _finished(graph: Graph, name: str, code: int | None, finished_at: dict[str, float]) -> int | None:
     """A node that reported all its samples is done; if its teardown hangs, end it (exit code 0 then)."""
     if code is not None:
@@ -426,6 +457,11 @@ def _finished(graph: Graph, name: str, code: int | None, finished_at: dict[str, 
         graph.children[name].proc.wait()
         return 0
     return None
+
+
+def _received_all(graph: Graph, samples: int) -> bool:
+    """The recorder has reported every sample of every topic."""
+    return len(graph.counts) == len(TOPICS) and min(graph.counts.values()) >= samples
 
 
 def _complete(graph: Graph) -> bool:
@@ -491,7 +527,8 @@ def _summary(params: Parameters, graph: Graph, fault: Fault | None, stop: StopRe
         storage=storage, parameter_files=parameter_files, overrides=overrides,
         final_state=_final_state(graph.out / BAG_DIR, graph.namespace, params.run.dt) if samples else {},
         initial_state=initial,
-        extra={'domain_id': domain_id, 'cpu_placement': graph.placement,
+        extra={'domain_id': domain_id, 'cpu_placement': graph.placement, 'bag_written_by': graph.bag_written_by,
+               'bag_write_s': (graph.recorder_done or {}).get('write_s'),
                'messages_per_topic': graph.counts, **_loop_timing(graph, simulated),
                'cpu_s': {**{n: (r or {}).get('cpu_s') for n, r in statuses.items()},
                          RECORDER: (graph.recorder_done or {}).get('cpu_s')},

@@ -1,10 +1,14 @@
 """recorder_node: every topic of the loop, serialised as it travels, into a rosbag2 bag.
 
 Bag timestamps are the messages' header stamps (simulated time), so a distributed
-run gives the same bag as the in-process engine. It stops when every topic has all
-its samples, or on SIGINT/SIGTERM after draining what is still in flight; either
-way the bag is closed valid. On stdout it reports JSON lines: ``ready`` once
-subscribed, ``progress`` a few times a second, ``done`` at the end.
+run gives the same bag as the in-process engine. During the run the messages go to a
+journal beside the bag (`rths_bringup.journal`: raw bytes, one file write per batch);
+the bag is written from it once the loop has ended, because writing it through rosbags
+while the loop runs slowed the loop by a fifth. It stops when every topic has all its
+samples, or on SIGINT/SIGTERM after draining what is still in flight; either way the bag
+is written and closed valid (a second signal does not cut that short). On stdout it
+reports JSON lines: ``ready`` once subscribed, ``progress`` a few times a second,
+``writing`` while it writes the bag, ``done`` at the end.
 
     recorder_node --out runs/x/bag [--storage mcap] --ros-args --params-file config/paper.yaml -r __ns:=/rths
 """
@@ -13,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 import time
@@ -25,10 +30,18 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from rths_bringup.bag import BagWriter
+from rths_bringup.journal import JournalWriter, journal_of, write_bag
 from rths_common import cdr
 from rths_common.params import ParameterError
-from rths_common.ros import LOOP_QOS, WAIT_SLICE_NS, msg_class, prepare_environment, ros_parameters
+from rths_common.ros import (
+    LOOP_QOS,
+    RECORDER_GO_FILE,
+    STATUS_DIR_ENV,
+    WAIT_SLICE_NS,
+    msg_class,
+    prepare_environment,
+    ros_parameters,
+)
 from rths_common.topics import TOPICS
 
 DRAIN_QUIET_S = 0.3
@@ -44,10 +57,10 @@ def say(kind: str, **fields: object) -> None:
 
 
 class Recorder:
-    """Raw subscriptions on every topic of the loop, written to the bag as they arrive."""
+    """Raw subscriptions on every topic of the loop, appended to the journal as they arrive."""
 
-    def __init__(self, node: Node, bag: BagWriter, samples: int) -> None:
-        self.node, self.bag, self.samples = node, bag, samples
+    def __init__(self, node: Node, journal: JournalWriter, samples: int) -> None:
+        self.node, self.journal, self.samples = node, journal, samples
         self.subscription_objects = [node.create_subscription(msg_class(topic.msgtype), topic.name, _unused,
                                                               LOOP_QOS, raw=True) for topic in TOPICS]
         self.subscriptions = [(topic, sub.handle) for topic, sub in zip(TOPICS, self.subscription_objects,
@@ -60,6 +73,18 @@ class Recorder:
         """Wall time (s since the epoch) when the first message arrived, and the newest."""
         self.last_at: float | None = None
 
+    @staticmethod
+    def wait_for_go(timeout: float, stop: list[str]) -> None:
+        """Under the launcher, until it says the loop is connected (`RECORDER_GO_FILE`): the recorder matches last."""
+        folder = os.environ.get(STATUS_DIR_ENV)
+        if not folder:
+            return
+        go, deadline = Path(folder) / RECORDER_GO_FILE, time.monotonic() + timeout
+        while not go.exists() and not stop:
+            if time.monotonic() > deadline:
+                raise RuntimeError(f'recorder: the loop did not connect within {timeout} s')
+            time.sleep(0.01)
+
     def wait_for_publishers(self, timeout: float, stop: list[str]) -> None:
         """Until every subscription has discovered its publisher: a reader drops samples of unknown writers."""
         deadline = time.monotonic() + timeout
@@ -70,13 +95,17 @@ class Recorder:
                 raise RuntimeError(f'recorder: no publisher of {", ".join(missing)} within {timeout} s')
             time.sleep(0.005)
 
+    def report_progress(self) -> None:
+        """Counts and newest stamps per topic, for the launcher's progress and fault reports."""
+        say('progress', counts=self.counts, last=self.last, first_at=self.first_at, last_at=self.last_at)
+
     @property
     def complete(self) -> bool:
         """Every topic has every sample."""
         return all(count >= self.samples for count in self.counts.values())
 
     def spin(self, timeout_ns: int) -> int:
-        """Wait for messages and write all that arrived; returns how many.
+        """Wait for messages and journal all that arrived; returns how many.
 
         After a wake-up it lets messages gather for `BATCH_S` (20 ms, some 50 samples of
         each topic) before taking them: the recorder is off the loop's critical path, and
@@ -89,14 +118,16 @@ class Recorder:
         ws.wait(timeout_ns)
         time.sleep(BATCH_S)
         written = 0
+        add = self.journal.add
         for i, (topic, handle) in enumerate(self.subscriptions):
             while (taken := handle.take_message(self.classes[i], True)) is not None:
                 data = taken[0]
                 stamp = cdr.stamp_of(data)
-                self.bag.write(topic.name, stamp, data)
+                add(topic.name, stamp, data)
                 self.counts[topic.name] += 1
                 self.last[topic.name] = stamp
                 written += 1
+        self.journal.flush()
         if written:
             self.last_at = time.time()
             self.first_at = self.first_at or self.last_at
@@ -133,18 +164,21 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(2)
     recorder: Recorder | None = None
     reason = 'complete'
+    journal = journal_of(options.out)
+    sink: JournalWriter | None = None
     try:
-        with BagWriter(options.out, options.storage, node.get_namespace()) as bag:
-            recorder = Recorder(node, bag, params.run.steps + 1)
+        with JournalWriter(journal, [topic.name for topic in TOPICS]) as sink:
+            Recorder.wait_for_go(params.ros.startup_timeout, stop)
+            recorder = Recorder(node, sink, params.run.steps + 1)
             recorder.wait_for_publishers(params.ros.startup_timeout, stop)
             say('ready', namespace=node.get_namespace())
             next_report = time.monotonic()
             while not recorder.complete and not stop:
                 recorder.spin(WAIT_SLICE_NS)
                 if time.monotonic() >= next_report:
-                    say('progress', counts=recorder.counts, last=recorder.last, first_at=recorder.first_at,
-                        last_at=recorder.last_at)
+                    recorder.report_progress()
                     next_report = time.monotonic() + PROGRESS_EVERY_S
+            recorder.report_progress()  # the launcher knows at once when every sample is in
             if stop:
                 reason = f'stopped by {stop[0]}'
                 quiet_since = drain_start = time.monotonic()
@@ -152,11 +186,19 @@ def main(argv: list[str] | None = None) -> None:
                     if recorder.spin(50_000_000):
                         quiet_since = time.monotonic()
     finally:
-        if recorder is not None:
-            say('done', reason=reason, counts=recorder.counts, last=recorder.last, messages=recorder.bag.count,
-                first_at=recorder.first_at, last_at=recorder.last_at, cpu_s=time.process_time())
+        namespace = node.get_namespace()
         node.destroy_node()
         rclpy.shutdown()
+        if sink is not None:  # whatever ended the run, the bag holds every message that arrived
+            started = time.monotonic()
+            total = sink.count
+            counts = write_bag(journal, options.out, options.storage, namespace,
+                               lambda written: say('writing', written=written, of=total))
+            journal.unlink()
+            if recorder is not None:
+                say('done', reason=reason, counts=recorder.counts, last=recorder.last, messages=sum(counts.values()),
+                    first_at=recorder.first_at, last_at=recorder.last_at, write_s=time.monotonic() - started,
+                    cpu_s=time.process_time())
 
 
 if __name__ == '__main__':

@@ -51,6 +51,8 @@ ROS_OWN_PARAMETERS = frozenset({'use_sim_time', 'start_type_description_service'
 NODE_OF = {'num': 'num_node', 'transfer': 'transfer_node', 'exp': 'exp_node', 'npc': 'npc_node'}
 STATUS_DIR_ENV = 'RTHS_STATUS_DIR'
 """Where a node writes <node>.status.json when it ends (set by the launcher)."""
+RECORDER_GO_FILE = 'recorder.go'
+"""In the status folder, the launcher's word that the loop is connected: the recorder subscribes then."""
 PROFILE_DIR_ENV = 'RTHS_PROFILE_DIR'
 """If set, each node runs under cProfile and writes <node>.prof there (a development aid)."""
 CLOSE_TIMEOUT_S = 5.0
