@@ -14,6 +14,9 @@
    `ros.wait_for_recorder` false), timed by num_node: what the recording costs per step.
 
 Targets (issue 3): real-time factor >= 0.25, a step costing at most 3 raw hops; goal: real time.
+The step is set against both hops: the raw-CDR wait-set hop (the loop's own path: the stricter
+measure) and the plain rclpy hop; the real-time factor is printed for the loop and for the whole
+run (start-up, writing the bag from the recorder's journal and teardown included).
 
     .venv/bin/python bench/loop.py [--round-trips 3000] [--scenario npc]
 """
@@ -200,11 +203,16 @@ def main() -> None:
           f'CPU of the five processes {figures["cpu_s"]:.1f} s')
     print(f'the same loop without a recorder: {unrecorded_us:.1f} us per step = {unrecorded_us / hop:.2f} raw hops '
           f'(recording costs {step_us - unrecorded_us:.1f} us per step)')
-    print(f'step / raw hop = {step_us / hop:.2f} hops (target <= 3: {"met" if step_us <= 3 * hop else "NOT met"})'
-          + ''.join(f'; {step_us / median:.2f} hops of the hop on {name}' for name, median in pinned.items())
-          + f'; {step_us / plain:.2f} plain rclpy hops')
-    print(f'real-time factor: loop {rtf_loop:.3f}, whole run {rtf_run:.3f} '
-          f'(target >= 0.25: {"met" if rtf_loop >= 0.25 else "NOT met"}; goal 1.0)')
+    print(f'step / raw hop = {step_us / hop:.2f} hops (target <= 3: {verdict(step_us <= 3 * hop)})'
+          + ''.join(f'; {step_us / median:.2f} hops of the hop on {name}' for name, median in pinned.items()))
+    print(f'step / plain rclpy hop = {step_us / plain:.2f} hops (target <= 3: {verdict(step_us <= 3 * plain)})')
+    print(f'real-time factor: loop {rtf_loop:.3f} (target >= 0.25: {verdict(rtf_loop >= 0.25)}), whole run '
+          f'{rtf_run:.3f} with start-up, writing the bag and teardown ({verdict(rtf_run >= 0.25)}); goal 1.0')
+
+
+def verdict(met: bool) -> str:
+    """How a figure stands against its target."""
+    return 'met' if met else 'NOT met'
 
 
 if __name__ == '__main__':
