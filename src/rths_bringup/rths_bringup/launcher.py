@@ -182,6 +182,8 @@ class Graph:
     last: dict[str, int] = field(default_factory=dict)
     recorder_done: dict[str, Any] | None = None
     events_seen: int = 0
+    writing: str = ''
+    """What the recorder says while it writes the bag."""
     bag_written_by: str = 'recorder'
 
     def start(self, name: str, command: Sequence[str], stdout_pipe: bool = False,
@@ -217,6 +219,8 @@ class Graph:
             self.events_seen += 1
             if 'counts' in event:
                 self.counts, self.last = event['counts'], event['last']
+            if event.get('event') == 'writing':
+                self.writing = f'writing the bag: {event["written"]} of {event["of"]} messages'
             if event.get('event') == 'done':
                 self.recorder_done = event
             events.append(event)
@@ -411,6 +415,9 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
     stall = Stall(params.ros.timeout)
     while recorder.proc.poll() is None and not stall.stalled(graph.events_seen):
         graph.drain_events()
+        if progress:
+            progress(min(graph.counts.get('/clock', 0), samples), samples, time.perf_counter() - start,
+                     graph.writing or 'writing the bag')
         time.sleep(0.02)
     graph.drain_events()
     if progress:

@@ -30,9 +30,9 @@ class ProgressLine:
     def __init__(self, progress: Progress, task: object, samples: int, dt: float) -> None:
         self._progress, self._task, self._samples, self._dt = progress, task, samples, dt
 
-    def __call__(self, done: int, total: int, wall: float) -> None:
-        """Report ``done`` of ``total`` samples after ``wall`` seconds."""
+    def __call__(self, done: int, total: int, wall: float, note: str = '') -> None:
+        """Report ``done`` of ``total`` samples after ``wall`` seconds, or what follows the run (``note``)."""
         simulated = max(done - 1, 0) * self._dt
         rtf = simulated / wall if wall > 0 else 0.0
-        self._progress.update(self._task, completed=done,  # type: ignore[arg-type]
-                              status=f't = {simulated:6.3f} s  {done:>6}/{total} samples  {rtf:5.2f}x real time')
+        status = note or f't = {simulated:6.3f} s  {done:>6}/{total} samples  {rtf:5.2f}x real time'
+        self._progress.update(self._task, completed=done, status=status)  # type: ignore[arg-type]

@@ -6,13 +6,13 @@ import json
 import shutil
 import signal
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from importlib.metadata import version
 from pathlib import Path
 from types import FrameType
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -104,8 +104,11 @@ class StopRequest:
                 signal.signal(s, handler)
 
 
-ProgressCallback = Callable[[int, int, float], None]
-"""Called with (samples done, samples expected, wall seconds)."""
+class ProgressCallback(Protocol):
+    """Where a run reports its progress."""
+
+    def __call__(self, done: int, total: int, wall: float, note: str = '') -> None:
+        """(samples done, samples expected, wall seconds) and what is going on if not the run itself."""
 
 
 def simulate(params: Parameters, out: Path, *, scenario: str, storage: Storage, parameter_files: list[str],
