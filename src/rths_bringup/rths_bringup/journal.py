@@ -1,9 +1,9 @@
 """The recorder's journal: every message appended to a file as it arrives; the bag is written from it at the end.
 
 Writing the bag through rosbags costs some 3 us of Python per message, eleven messages per
-step, and that CPU slowed the loop by a fifth even at idle priority (measured: real-time
-factor 0.35 writing the bag as messages arrive, 0.42 not writing it). Appending the raw
-bytes costs a fraction: one file write per batch. The journal is on disk while the run goes,
+step, and that CPU slowed the loop by 10-20 % even at idle priority (measured over a whole
+run: real-time factor 0.38 writing the bag as messages arrive, 0.42 journaling them).
+Appending the raw bytes costs a fraction: one file write per batch. The journal is on disk while the run goes,
 so nothing is lost if the recorder is killed: the launcher writes the bag from what the
 journal holds (`write_bag`), exactly as the recorder would have.
 

@@ -4,7 +4,7 @@ Bag timestamps are the messages' header stamps (simulated time), so a distribute
 run gives the same bag as the in-process engine. During the run the messages go to a
 journal beside the bag (`rths_bringup.journal`: raw bytes, one file write per batch);
 the bag is written from it once the loop has ended, because writing it through rosbags
-while the loop runs slowed the loop by a fifth. It stops when every topic has all its
+while the loop runs slowed the loop by 10-20 %. It stops when every topic has all its
 samples, or on SIGINT/SIGTERM after draining what is still in flight; either way the bag
 is written and closed valid (a second signal does not cut that short). On stdout it
 reports JSON lines: ``ready`` once subscribed, ``progress`` a few times a second,
