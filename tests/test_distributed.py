@@ -29,7 +29,8 @@ from rths_common import cdr
 pytestmark = pytest.mark.ros
 RTHS = [sys.executable, '-m', 'rths_bringup']
 FAULTY = [sys.executable, str(ROOT / 'tests' / 'faulty_nodes.py')]
-DOMAINS = itertools.count(150 + os.getpid() % 20 * 4)
+DOMAINS = (150 + (os.getpid() % 20 * 4 + i) % 80 for i in itertools.count())
+"""Each run's own ROS_DOMAIN_ID, in 150..229 (replay's tests use 120..139, the benchmarks 230 and 231)."""
 
 
 def shm_files() -> set[str]:
