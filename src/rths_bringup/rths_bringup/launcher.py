@@ -357,11 +357,19 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
                                       str(graph.out / BAG_DIR), '--storage', storage, '--ros-args',
                                       '--params-file', str(params_file), '-r', f'__ns:={namespace}'],
                            stdout_pipe=True, policy='idle')
-    # the loop is connected when each of the bench's own nodes has matched its peers in both directions
-    # (a replacement, a rig's driver, says nothing: its peers' matches stand for it)
+    # the loop is connected when each of the bench's own nodes has matched its peers in both directions;
+    # a replacement may say so too (a bench node from elsewhere, e.g. colcon's install/) or not (a
+    # rig's driver): it gets REPLACEMENT_READY_S more, then its peers' matches stand for it
     ours = [name for name in NODES if name not in replace]
     deadline = time.monotonic() + params.ros.startup_timeout
-    while not all((graph.out / LOGS / f'{name}.ready').exists() for name in ours):
+    ours_ready_at: float | None = None
+    while True:
+        ready = {name for name in NODES if (graph.out / LOGS / f'{name}.ready').exists()}
+        if ours_ready_at is None and ready.issuperset(ours):
+            ours_ready_at = time.monotonic()
+        if ours_ready_at is not None and (ready.issuperset(replace)
+                                          or time.monotonic() - ours_ready_at > REPLACEMENT_READY_S):
+            break
         for name in NODES:
             code = graph.children[name].proc.poll()
             if code is not None:
@@ -369,7 +377,7 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
         if recorder.proc.poll() is not None:
             return Fault(RECORDER, 'failed', f'the recorder ended before the loop started (see {recorder.log})')
         if time.monotonic() > deadline:
-            late = [n for n in ours if not (graph.out / LOGS / f'{n}.ready').exists()]
+            late = [n for n in ours if n not in ready]
             return Fault(late[0], 'timeout', f'{", ".join(late)} did not connect to the loop within '
                          f'{params.ros.startup_timeout} s')
         if stop.requested:
@@ -426,6 +434,7 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
 
 
 STALL_MARGIN_S = 5.0
+REPLACEMENT_READY_S = 2.0
 FINISHED_EXIT_GRACE_S = 5.0
 
 
