@@ -8,6 +8,7 @@ import pytest
 from conftest import scenario
 from rosbags.rosbag2 import Reader
 
+from rths_bringup import journal as journal_module
 from rths_bringup.compare import compare_bags
 from rths_bringup.journal import JournalError, JournalWriter, journal_of, read_journal, write_bag
 from rths_bringup.runs import create_run_dir, simulate
@@ -60,6 +61,17 @@ def test_a_journal_cut_short_gives_every_complete_record(tmp_path):
     assert topics == [t.name for t in TOPICS]
     cut = [(topic, stamp, bytes(raw)) for topic, stamp, raw in records]
     assert cut == [(topic, stamp, bytes(raw)) for topic, stamp, raw in whole[:-1]]
+
+
+def test_records_across_read_chunks_come_out_whole(tmp_path, monkeypatch):
+    reference = engine_bag(tmp_path)
+    journal = tmp_path / 'bag.journal'
+    journal_from(reference / 'bag', journal)
+    whole = [(topic, stamp, bytes(raw)) for topic, stamp, raw in read_journal(journal)[1]]
+    monkeypatch.setattr(journal_module, 'READ_CHUNK', 37)  # most records straddle two chunks
+    chunked = [(topic, stamp, bytes(raw)) for topic, stamp, raw in read_journal(journal)[1]]
+    assert chunked == whole
+    assert len(whole) == 201 * len(TOPICS)
 
 
 def test_what_is_not_a_journal_is_refused(tmp_path):

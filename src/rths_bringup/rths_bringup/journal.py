@@ -26,6 +26,7 @@ from rths_common.topics import TOPICS
 FORMAT, VERSION = 'rths-journal', 1
 RECORD = struct.Struct('<HqI')
 SUFFIX = '.journal'
+READ_CHUNK = 1 << 23
 
 
 class JournalError(ValueError):
@@ -71,26 +72,37 @@ class JournalWriter:
 
 
 def read_journal(path: Path) -> tuple[list[str], Iterator[tuple[str, int, memoryview]]]:
-    """The journal's topics and its complete records in order: (topic, stamp ns, CDR bytes)."""
-    data = path.read_bytes()
-    end = data.find(b'\n')
+    """The journal's topics and its complete records in order: (topic, stamp ns, CDR bytes).
+
+    The records are read in chunks of `READ_CHUNK` bytes: a long run's journal is never
+    in memory whole.
+    """
+    with path.open('rb') as file:
+        line = file.readline()
+        start = file.tell()
     try:
-        header = json.loads(data[:end]) if end >= 0 else {}
+        header = json.loads(line)
     except ValueError:
-        header = {}
-    if header.get('format') != FORMAT or header.get('version') != VERSION:
+        header = None
+    if not isinstance(header, dict) or header.get('format') != FORMAT or header.get('version') != VERSION:
         raise JournalError(f'{path}: not an {FORMAT} file of version {VERSION}')
-    topics: list[str] = header['topics']
+    topics: list[str] = list(header['topics'])
 
     def records() -> Iterator[tuple[str, int, memoryview]]:
-        view, offset, size = memoryview(data), end + 1, len(data)
-        while offset + RECORD.size <= size:
-            index, stamp, length = RECORD.unpack_from(data, offset)
-            start = offset + RECORD.size
-            if start + length > size:
-                return  # cut short by a kill
-            yield topics[index], stamp, view[start:start + length]
-            offset = start + length
+        with path.open('rb') as file:
+            file.seek(start)
+            rest = b''
+            while chunk := file.read(READ_CHUNK):
+                data = rest + chunk
+                view, offset, size = memoryview(data), 0, len(data)
+                while offset + RECORD.size <= size:
+                    index, stamp, length = RECORD.unpack_from(data, offset)
+                    end = offset + RECORD.size + length
+                    if end > size:
+                        break  # the record goes on in the next chunk (or was cut short by a kill)
+                    yield topics[index], stamp, view[offset + RECORD.size:end]
+                    offset = end
+                rest = data[offset:]
 
     return topics, records()
 
