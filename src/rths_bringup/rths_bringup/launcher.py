@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import IO, Any, Literal, cast
 
 from rths_bringup.bag import Storage, read_topics
-from rths_bringup.journal import journal_of, write_bag
+from rths_bringup.journal import JournalError, journal_of, write_bag
 from rths_bringup.runs import BAG_DIR, PARAMS_FILE, ProgressCallback, Status, StopRequest, Summary, versions
 from rths_common.params import Parameters, to_yaml
 from rths_common.ros import NODE_OF, RECORDER_GO_FILE, STATUS_DIR_ENV
@@ -458,7 +458,11 @@ def _bag_from_journal(graph: Graph, storage: str) -> None:
     if not journal.exists():
         return
     shutil.rmtree(bag, ignore_errors=True)  # a bag half written
-    graph.counts = write_bag(journal, bag, cast('Storage', storage), graph.namespace)
+    try:
+        graph.counts = write_bag(journal, bag, cast('Storage', storage), graph.namespace)
+    except (OSError, JournalError) as err:  # e.g. a full disk: the messages stay in the journal
+        graph.bag_written_by = f'nobody ({err}); every message received is in {journal}'
+        return
     journal.unlink()
     graph.bag_written_by = "launcher, from the recorder's journal"
 
@@ -541,7 +545,8 @@ def _summary(params: Parameters, graph: Graph, fault: Fault | None, stop: StopRe
         samples_expected=params.run.steps + 1, t_end=(samples - 1) * params.run.dt if samples else None,
         wall_time_s=wall, real_time_factor=simulated / wall if wall > 0 else 0.0, finished=status == 'finished',
         storage=storage, parameter_files=parameter_files, overrides=overrides,
-        final_state=_final_state(graph.out / BAG_DIR, graph.namespace, params.run.dt) if samples else {},
+        final_state=_final_state(graph.out / BAG_DIR, graph.namespace, params.run.dt)
+        if samples and (graph.out / BAG_DIR).is_dir() else {},
         initial_state=initial,
         extra={'domain_id': domain_id, 'cpu_placement': graph.placement, 'bag_written_by': graph.bag_written_by,
                'bag_write_s': (graph.recorder_done or {}).get('write_s'),
