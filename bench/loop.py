@@ -18,7 +18,7 @@ The step is set against both hops: the raw-CDR wait-set hop (the loop's own path
 measure) and the plain rclpy hop; the real-time factor is printed for the loop and for the whole
 run (start-up, writing the bag from the recorder's journal and teardown included).
 
-    .venv/bin/python bench/loop.py [--round-trips 3000] [--scenario npc]
+    .venv/bin/python bench/loop.py [--round-trips 3000] [--scenario npc] [--runs 5]
 """
 
 from __future__ import annotations
@@ -36,6 +36,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PAIR_DOMAIN = 231
 LOOP_DOMAIN = 230
+END = 999_999_999
+"""The stamp (ns) that ends a ping-pong."""
+RESEND_S = 1.0
 
 
 def peer(role: str, round_trips: int, plain: bool) -> None:
@@ -66,18 +69,22 @@ def peer(role: str, round_trips: int, plain: bool) -> None:
         time.sleep(0.01)
     time.sleep(0.5)
 
-    def receive() -> int:
-        if plain:
-            while not arrived:
-                rclpy.spin_once(node, timeout_sec=1.0)
-            return arrived.pop()
-        while True:
+    def receive(timeout_s: float) -> int | None:
+        """The stamp of the next message, or None if none came within ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if plain:
+                rclpy.spin_once(node, timeout_sec=max(deadline - time.monotonic(), 0.0))
+                if arrived:
+                    return arrived.pop(0)
+                continue
             taken = sub.handle.take_message(PoseStamped, True)
             if taken is not None:
                 return cdr.stamp_of(taken[0])
             ws.clear_entities()
             ws.add_subscription(sub.handle)
-            ws.wait(1_000_000_000)
+            ws.wait(max(int((deadline - time.monotonic()) * 1e9), 0))
+        return None
 
     def send(k: int) -> None:
         if plain:
@@ -87,17 +94,22 @@ def peer(role: str, round_trips: int, plain: bool) -> None:
         else:
             pub.handle.publish_raw(layout.encode(k, (0.0,) * 7))
 
-    warm, times = 200, []
-    for i in range(warm + round_trips):
-        if role == 'ping':
+    if role == 'pong':
+        while (k := receive(600.0)) not in (END, None):
+            send(k)
+    else:
+        warm, times = 200, []
+        for i in range(warm + round_trips):
             start = time.perf_counter_ns()
             send(i)
-            assert receive() == i
-            if i >= warm:
+            lost = False
+            while (k := receive(RESEND_S)) != i:
+                if k is None:  # Fast DDS lost a sample at start-up here at times: ask again, do not time it
+                    send(i)
+                    lost = True
+            if i >= warm and not lost:
                 times.append(time.perf_counter_ns() - start)
-        else:
-            send(receive())
-    if role == 'ping':
+        send(END)
         print(json.dumps({'hop_us': [t / 2e3 for t in times]}), flush=True)
     pub.wait_for_all_acked()
     node.destroy_node()
@@ -116,8 +128,11 @@ def raw_hop(round_trips: int, cpus: tuple[int, int] | None = None, plain: bool =
     pong = subprocess.Popen(command('pong'), env=env)
     try:
         ping = subprocess.run(command('ping'), env=env, capture_output=True, text=True, timeout=600, check=True)
-    finally:
         pong.wait(timeout=60)
+    finally:
+        if pong.poll() is None:
+            pong.kill()
+            pong.wait()
     return list(json.loads(ping.stdout.strip().splitlines()[-1])['hop_us'])
 
 
@@ -171,43 +186,87 @@ def unrecorded_loop(scenario: str) -> float:
     return float(status['loop_s'])
 
 
+def measure(round_trips: int, scenario: str) -> dict[str, float]:
+    """One run of every figure, in this order: the hops, the recorded loop, the loop without a recorder."""
+    hops = raw_hop(round_trips)
+    cpus = sorted(os.sched_getaffinity(0))
+    placed = {'one CPU': (cpus[0], cpus[0]), 'two CPUs': (cpus[0], cpus[-1])} if len(cpus) > 1 else {}
+    figures = {'hop_us': statistics.median(hops), 'hop_mean_us': statistics.mean(hops),
+               'hop_p90_us': sorted(hops)[int(0.9 * len(hops))], 'round_trips': len(hops)}
+    figures |= {f'hop {name}': statistics.median(raw_hop(round_trips, pair)) for name, pair in placed.items()}
+    figures['plain_hop_us'] = statistics.median(raw_hop(round_trips, plain=True))
+    recorded = loop(scenario)
+    figures |= recorded
+    figures['step_us'] = recorded['loop_s'] / recorded['steps'] * 1e6
+    figures['unrecorded_us'] = unrecorded_loop(scenario) / recorded['steps'] * 1e6
+    figures['rtf_loop'] = recorded['simulated_s'] / recorded['loop_s']
+    figures['rtf_run'] = recorded['simulated_s'] / recorded['run_s']
+    return figures
+
+
+def report(f: dict[str, float], scenario: str) -> None:
+    """The figures of one run."""
+    hop, step, plain = f['hop_us'], f['step_us'], f['plain_hop_us']
+    pinned = {key.removeprefix('hop '): value for key, value in f.items() if key.startswith('hop ')}
+    print(f'raw one-way hop (rclpy, raw CDR, wait set): median {hop:.1f} us, mean {f["hop_mean_us"]:.1f} us, '
+          f'p90 {f["hop_p90_us"]:.1f} us over {f["round_trips"]:.0f} round trips')
+    for name, median in pinned.items():
+        print(f'raw one-way hop, both processes pinned to {name}: median {median:.1f} us')
+    print(f'plain rclpy one-way hop (PoseStamped messages, callback, spin_once): median {plain:.1f} us')
+    print(f'distributed {scenario} loop with recording: {f["steps"]:.0f} steps in {f["loop_s"]:.2f} s '
+          f'= {step:.1f} us per step ({f["run_s"]:.2f} s with start-up and teardown); '
+          f'CPU of the five processes {f["cpu_s"]:.1f} s')
+    print(f'the same loop without a recorder: {f["unrecorded_us"]:.1f} us per step = {f["unrecorded_us"] / hop:.2f} '
+          f'raw hops (recording costs {step - f["unrecorded_us"]:.1f} us per step)')
+    print(f'step / raw hop = {step / hop:.2f} hops (target <= 3: {verdict(step <= 3 * hop)})'
+          + ''.join(f'; {step / median:.2f} hops of the hop on {name}' for name, median in pinned.items()))
+    print(f'step / plain rclpy hop = {step / plain:.2f} hops (target <= 3: {verdict(step <= 3 * plain)})')
+    print(f'real-time factor: loop {f["rtf_loop"]:.3f} (target >= 0.25: {verdict(f["rtf_loop"] >= 0.25)}), whole '
+          f'run {f["rtf_run"]:.3f} with start-up, writing the bag and teardown ({verdict(f["rtf_run"] >= 0.25)}); '
+          f'goal 1.0')
+
+
+def summarise(runs: list[dict[str, float]]) -> None:
+    """Medians over the runs, and in how many runs each target was met (this machine's speed drifts)."""
+    def median(key: str) -> float:
+        return statistics.median(run[key] for run in runs)
+
+    def met(ok: list[bool]) -> str:
+        return f'met in {sum(ok)} of {len(ok)} runs'
+
+    raw_hops = [run['step_us'] / run['hop_us'] for run in runs]
+    plain_hops = [run['step_us'] / run['plain_hop_us'] for run in runs]
+    print(f'\nover {len(runs)} runs (medians): raw hop {median("hop_us"):.1f} us, plain rclpy hop '
+          f'{median("plain_hop_us"):.1f} us, step {median("step_us"):.1f} us, without a recorder '
+          f'{median("unrecorded_us"):.1f} us')
+    print(f'step / raw hop: median {statistics.median(raw_hops):.2f} ({met([h <= 3 for h in raw_hops])}); '
+          f'step / plain rclpy hop: median {statistics.median(plain_hops):.2f} ({met([h <= 3 for h in plain_hops])})')
+    print(f'real-time factor: loop median {median("rtf_loop"):.3f} ({met([r["rtf_loop"] >= 0.25 for r in runs])}), '
+          f'whole run median {median("rtf_run"):.3f} ({met([r["rtf_run"] >= 0.25 for r in runs])})')
+
+
 def main() -> None:
-    """Print the hop, the step, their ratio and the real-time factors."""
+    """Print the hop, the step, their ratio and the real-time factors, per run and over the runs."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--round-trips', type=int, default=3000)
     parser.add_argument('--scenario', default='npc')
+    parser.add_argument('--runs', type=int, default=1, help='repeat every measurement; medians at the end')
     parser.add_argument('--peer', choices=['ping', 'pong'], help=argparse.SUPPRESS)
     parser.add_argument('--plain', action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.peer:
         peer(args.peer, args.round_trips, args.plain)
         return
-    hops = raw_hop(args.round_trips)
-    hop = statistics.median(hops)
-    cpus = sorted(os.sched_getaffinity(0))
-    placed = {'one CPU': (cpus[0], cpus[0]), 'two CPUs': (cpus[0], cpus[-1])} if len(cpus) > 1 else {}
-    pinned = {name: statistics.median(raw_hop(args.round_trips, pair)) for name, pair in placed.items()}
-    plain = statistics.median(raw_hop(args.round_trips, plain=True))
-    figures = loop(args.scenario)
-    unrecorded_us = unrecorded_loop(args.scenario) / figures['steps'] * 1e6
-    step_us = figures['loop_s'] / figures['steps'] * 1e6
-    rtf_loop = figures['simulated_s'] / figures['loop_s']
-    rtf_run = figures['simulated_s'] / figures['run_s']
-    print(f'raw one-way hop (rclpy, raw CDR, wait set): median {hop:.1f} us, mean {statistics.mean(hops):.1f} us, '
-          f'p90 {sorted(hops)[int(0.9 * len(hops))]:.1f} us over {len(hops)} round trips')
-    for name, median in pinned.items():
-        print(f'raw one-way hop, both processes pinned to {name}: median {median:.1f} us')
-    print(f'plain rclpy one-way hop (PoseStamped messages, callback, spin_once): median {plain:.1f} us')
-    print(f'distributed {args.scenario} loop with recording: {figures["steps"]} steps in {figures["loop_s"]:.2f} s '
-          f'= {step_us:.1f} us per step ({figures["run_s"]:.2f} s with start-up and teardown); '
-          f'CPU of the five processes {figures["cpu_s"]:.1f} s')
-    print(f'the same loop without a recorder: {unrecorded_us:.1f} us per step = {unrecorded_us / hop:.2f} raw hops '
-          f'(recording costs {step_us - unrecorded_us:.1f} us per step)')
-    print(f'step / raw hop = {step_us / hop:.2f} hops (target <= 3: {verdict(step_us <= 3 * hop)})'
-          + ''.join(f'; {step_us / median:.2f} hops of the hop on {name}' for name, median in pinned.items()))
-    print(f'step / plain rclpy hop = {step_us / plain:.2f} hops (target <= 3: {verdict(step_us <= 3 * plain)})')
-    print(f'real-time factor: loop {rtf_loop:.3f} (target >= 0.25: {verdict(rtf_loop >= 0.25)}), whole run '
-          f'{rtf_run:.3f} with start-up, writing the bag and teardown ({verdict(rtf_run >= 0.25)}); goal 1.0')
+    if args.runs < 1:
+        parser.error(f'--runs {args.runs}: must be at least 1')
+    runs = []
+    for i in range(args.runs):
+        if args.runs > 1:
+            print(f'run {i + 1} of {args.runs}', flush=True)
+        runs.append(measure(args.round_trips, args.scenario))
+        report(runs[-1], args.scenario)
+    if len(runs) > 1:
+        summarise(runs)
 
 
 def verdict(met: bool) -> str:
