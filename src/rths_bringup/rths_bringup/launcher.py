@@ -185,6 +185,13 @@ class Graph:
     writing: str = ''
     """What the recorder says while it writes the bag."""
     bag_written_by: str = 'recorder'
+    started: float = field(default_factory=time.perf_counter)
+    timeline: dict[str, float] = field(default_factory=dict)
+    """Seconds from the start to each phase's end (in the summary: where a run's wall time went)."""
+
+    def mark(self, phase: str) -> None:
+        """Note that ``phase`` has ended now."""
+        self.timeline[phase] = round(time.perf_counter() - self.started, 3)
 
     def start(self, name: str, command: Sequence[str], stdout_pipe: bool = False,
               policy: Policy = 'default') -> Child:
@@ -340,6 +347,7 @@ def launch(params: Parameters, out: Path, *, scenario: str, storage: str, domain
             graph.drain_events()
             clean_shared_memory(env)
             _bag_from_journal(graph, storage)
+            graph.mark('cleaned_up')
     wall = time.perf_counter() - start
     return _summary(params, graph, fault, stop, scenario, storage, chosen, wall, parameter_files, overrides)
 
@@ -384,6 +392,7 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
             return None
         time.sleep(0.02)
     (graph.out / LOGS / RECORDER_GO_FILE).touch()
+    graph.mark('connected')
     # no wait for the recorder here: the nodes wait for it to match, and the loop below watches it
     first_timeout: float | None = None
     finished_at: dict[str, float] = {}
@@ -415,6 +424,7 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
             graph.stop(driving)  # a driver runs until it is stopped: the run has every sample
             ended.update(dict.fromkeys(driving, 0))
         if all(code == 0 for code in ended.values()):
+            graph.mark('nodes_ended')
             break
         if recorder.proc.poll() not in (None, 0) or (recorder.proc.poll() == 0 and not _complete(graph)):
             return Fault(RECORDER, 'failed', f'the recorder ended early (see {recorder.log})')
@@ -428,6 +438,7 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
                      graph.writing or 'writing the bag')
         time.sleep(0.02)
     graph.drain_events()
+    graph.mark('recorder_ended')
     if progress:
         progress(min(graph.counts.get('/clock', 0), samples), samples, time.perf_counter() - start)
     return None
@@ -549,7 +560,7 @@ def _summary(params: Parameters, graph: Graph, fault: Fault | None, stop: StopRe
         if samples and (graph.out / BAG_DIR).is_dir() else {},
         initial_state=initial,
         extra={'domain_id': domain_id, 'cpu_placement': graph.placement, 'bag_written_by': graph.bag_written_by,
-               'bag_write_s': (graph.recorder_done or {}).get('write_s'),
+               'bag_write_s': (graph.recorder_done or {}).get('write_s'), 'timeline_s': graph.timeline,
                'messages_per_topic': graph.counts, **_loop_timing(graph, simulated),
                'cpu_s': {**{n: (r or {}).get('cpu_s') for n, r in statuses.items()},
                          RECORDER: (graph.recorder_done or {}).get('cpu_s')},
