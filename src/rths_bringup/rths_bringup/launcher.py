@@ -287,8 +287,9 @@ def clean_shared_memory(env: dict[str, str]) -> list[str]:
     if not SHM.is_dir():
         return []
     unused = {p.name for p in SHM.glob('fastrtps_*')} - _mapped_shm_files()
-    time.sleep(0.2)
-    unused -= _mapped_shm_files()
+    if unused:
+        time.sleep(0.2)
+        unused -= _mapped_shm_files()
     removed = []
     for name in sorted(unused):
         with contextlib.suppress(OSError):
