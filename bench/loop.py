@@ -152,26 +152,14 @@ def loop(scenario: str) -> dict[str, float]:
 def unrecorded_loop(scenario: str) -> float:
     """Seconds of num_node's loop (first sample to last acknowledged) with no recorder in the graph."""
     from rths_bringup import config  # noqa: PLC0415 - not needed by the peers
-    from rths_bringup.launcher import (  # noqa: PLC0415
-        LOGS,
-        NODES,
-        Graph,
-        clean_shared_memory,
-        cpu_placement,
-        domain,
-        node_command,
-    )
+    from rths_bringup.launcher import NODES, clean_shared_memory, domain, graph_for, node_command  # noqa: PLC0415
     from rths_common.params import to_yaml  # noqa: PLC0415
-    from rths_common.ros import STATUS_DIR_ENV  # noqa: PLC0415
 
     params, _ = config.resolve(ROOT / 'config', scenario, [], ['ros.wait_for_recorder=false'])
     with tempfile.TemporaryDirectory() as tmp, domain(None) as domain_id:
         out = Path(tmp)
-        (out / LOGS / 'ros').mkdir(parents=True)
+        graph = graph_for(out, domain_id, '/rths', params.ros.pin_cpus, time.perf_counter())
         (out / 'params.yaml').write_text(to_yaml(params), encoding='utf-8')
-        env = {**os.environ, 'ROS_DOMAIN_ID': str(domain_id), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
-               'ROS_LOG_DIR': str(out / LOGS / 'ros'), STATUS_DIR_ENV: str(out / LOGS)}
-        graph = Graph(out, env, '/rths', cpu_placement(params.ros.pin_cpus, sorted(os.sched_getaffinity(0))))
         try:
             for name, module in NODES.items():
                 graph.start(name, node_command(name, module, out / 'params.yaml', '/rths', {}), policy='batch')
@@ -179,7 +167,7 @@ def unrecorded_loop(scenario: str) -> float:
                 child.proc.wait(timeout=1800)
         finally:
             graph.stop(list(NODES))
-            clean_shared_memory(env)
+            clean_shared_memory(graph.env)
         status = graph.status('num_node')
     if status is None or status['status'] != 'finished':
         raise RuntimeError(f'the unrecorded loop did not finish: {status}')

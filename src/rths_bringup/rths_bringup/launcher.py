@@ -186,6 +186,7 @@ class Graph:
     """What the recorder says while it writes the bag."""
     bag_written_by: str = 'recorder'
     started: float = field(default_factory=time.perf_counter)
+    """When the run began (time.perf_counter)."""
     timeline: dict[str, float] = field(default_factory=dict)
     """Seconds from the start to each phase's end (in the summary: where a run's wall time went)."""
 
@@ -318,6 +319,20 @@ def _mapped_shm_files() -> set[str]:
     return names
 
 
+def graph_for(out: Path, domain_id: int, namespace: str, pin_cpus: bool, started: float) -> Graph:
+    """The processes of a run in ``out`` (its logs/ made): their own domain, localhost discovery, logs, CPUs.
+
+    ``started`` (time.perf_counter) is when the run began, for the summary's timeline.
+    """
+    logs = (out / LOGS).resolve()
+    (logs / 'ros').mkdir(parents=True, exist_ok=True)
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain_id), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+           'ROS_LOG_DIR': str(logs / 'ros'), STATUS_DIR_ENV: str(logs), 'PYTHONUNBUFFERED': '1',
+           'RCUTILS_COLORIZED_OUTPUT': '0'}
+    return Graph(out.resolve(), env, namespace, cpu_placement(pin_cpus, sorted(os.sched_getaffinity(0))),
+                 started=started)
+
+
 def launch(params: Parameters, out: Path, *, scenario: str, storage: str, domain_id: int | None,
            namespace: str = DEFAULT_NAMESPACE, parameter_files: list[str], overrides: list[str],
            replace: dict[str, str] | None = None, progress: ProgressCallback | None = None) -> Summary:
@@ -334,11 +349,7 @@ def launch(params: Parameters, out: Path, *, scenario: str, storage: str, domain
     fault: Fault | None = None
     stop = StopRequest()
     with domain(domain_id) as chosen, stop.installed():
-        env = {**os.environ, 'ROS_DOMAIN_ID': str(chosen), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
-               'ROS_LOG_DIR': str((out / LOGS / 'ros').resolve()), STATUS_DIR_ENV: str((out / LOGS).resolve()),
-               'PYTHONUNBUFFERED': '1', 'RCUTILS_COLORIZED_OUTPUT': '0'}
-        graph = Graph(out.resolve(), env, namespace,
-                      cpu_placement(params.ros.pin_cpus, sorted(os.sched_getaffinity(0))))
+        graph = graph_for(out, chosen, namespace, params.ros.pin_cpus, start)
         try:
             fault = _run(graph, params, params_file.resolve(), namespace, storage, replace, samples, dt, stop,
                          progress, start)
@@ -346,7 +357,7 @@ def launch(params: Parameters, out: Path, *, scenario: str, storage: str, domain
             graph.stop(list(NODES))
             graph.stop([RECORDER], grace=10.0)
             graph.drain_events()
-            clean_shared_memory(env)
+            clean_shared_memory(graph.env)
             _bag_from_journal(graph, storage)
             graph.mark('cleaned_up')
     wall = time.perf_counter() - start
@@ -395,13 +406,16 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
     (graph.out / LOGS / RECORDER_GO_FILE).touch()
     graph.mark('connected')
     # no wait for the recorder here: the nodes wait for it to match, and the loop below watches it
+    def report(note: str = '') -> None:
+        if progress:
+            progress(min(graph.counts.get('/clock', 0), samples), samples, time.perf_counter() - start, note)
+
     first_timeout: float | None = None
     finished_at: dict[str, float] = {}
     stall = Stall(params.ros.timeout + STALL_MARGIN_S)
     while True:
         graph.drain_events()
-        if progress:
-            progress(min(graph.counts.get('/clock', 0), samples), samples, time.perf_counter() - start)
+        report()
         if stop.requested:
             return None
         ended = {name: child.proc.poll() for name, child in graph.children.items() if name in NODES}
@@ -434,14 +448,11 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
     stall = Stall(params.ros.timeout)
     while recorder.proc.poll() is None and not stall.stalled(graph.events_seen):
         graph.drain_events()
-        if progress:
-            progress(min(graph.counts.get('/clock', 0), samples), samples, time.perf_counter() - start,
-                     graph.writing or 'writing the bag')
+        report(graph.writing or 'writing the bag')
         time.sleep(0.02)
     graph.drain_events()
     graph.mark('recorder_ended')
-    if progress:
-        progress(min(graph.counts.get('/clock', 0), samples), samples, time.perf_counter() - start)
+    report()
     return None
 
 
