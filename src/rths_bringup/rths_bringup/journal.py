@@ -3,9 +3,9 @@
 Writing the bag through rosbags costs some 3 us of Python per message, eleven messages per
 step, and that CPU slowed the loop by 10-20 % even at idle priority (measured over a whole
 run: real-time factor 0.38 writing the bag as messages arrive, 0.42 journaling them).
-Appending the raw bytes costs a fraction: one file write per batch. The journal is on disk while the run goes,
-so nothing is lost if the recorder is killed: the launcher writes the bag from what the
-journal holds (`write_bag`), exactly as the recorder would have.
+Appending the raw bytes costs a fraction: one file write per batch. The journal is on disk
+while the run goes, so nothing is lost if the recorder is killed: the launcher writes the bag
+from what the journal holds (`write_bag`), exactly as the recorder would have.
 
 Format: one JSON line ``{"format": "rths-journal", "version": 1, "topics": [...]}`` naming the
 topics, then records ``<topic index: uint16><stamp: int64 ns><size: uint32><size bytes of CDR>``,
@@ -42,7 +42,6 @@ class JournalWriter:
     """Appends (topic, stamp, CDR) records; `flush` writes what was added since the last flush."""
 
     def __init__(self, path: Path, topics: Sequence[str]) -> None:
-        self.path = path
         self.index = {name: i for i, name in enumerate(topics)}
         self._file = path.open('xb')
         self._file.write(json.dumps({'format': FORMAT, 'version': VERSION, 'topics': list(topics)}).encode() + b'\n')

@@ -21,6 +21,7 @@ import os
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
 
@@ -77,23 +78,18 @@ class Recorder:
     def wait_for_go(timeout: float, stop: list[str]) -> None:
         """Under the launcher, until it says the loop is connected (`RECORDER_GO_FILE`): the recorder matches last."""
         folder = os.environ.get(STATUS_DIR_ENV)
-        if not folder:
-            return
-        go, deadline = Path(folder) / RECORDER_GO_FILE, time.monotonic() + timeout
-        while not go.exists() and not stop:
-            if time.monotonic() > deadline:
-                raise RuntimeError(f'recorder: the loop did not connect within {timeout} s')
-            time.sleep(0.01)
+        if folder:
+            go = Path(folder) / RECORDER_GO_FILE
+            _poll(go.exists, timeout, stop, lambda: f'recorder: the loop did not connect within {timeout} s')
 
     def wait_for_publishers(self, timeout: float, stop: list[str]) -> None:
         """Until every subscription has discovered its publisher: a reader drops samples of unknown writers."""
-        deadline = time.monotonic() + timeout
-        while any(sub.get_publisher_count() < 1 for sub in self.subscription_objects) and not stop:
-            if time.monotonic() > deadline:
-                missing = [t.resolve(self.node.get_namespace()) for t, sub in zip(
-                    TOPICS, self.subscription_objects, strict=True) if sub.get_publisher_count() < 1]
-                raise RuntimeError(f'recorder: no publisher of {", ".join(missing)} within {timeout} s')
-            time.sleep(0.005)
+        def missing() -> list[str]:
+            return [t.resolve(self.node.get_namespace()) for t, sub in zip(
+                TOPICS, self.subscription_objects, strict=True) if sub.get_publisher_count() < 1]
+
+        _poll(lambda: all(sub.get_publisher_count() >= 1 for sub in self.subscription_objects), timeout, stop,
+              lambda: f'recorder: no publisher of {", ".join(missing())} within {timeout} s')
 
     def report_progress(self) -> None:
         """Counts and newest stamps per topic, for the launcher's progress and fault reports."""
@@ -132,6 +128,15 @@ class Recorder:
             self.last_at = time.time()
             self.first_at = self.first_at or self.last_at
         return written
+
+
+def _poll(ready: Callable[[], bool], timeout: float, stop: list[str], failure: Callable[[], str]) -> None:
+    """Until ``ready()`` or a stop request; past ``timeout`` seconds raise with ``failure()``."""
+    deadline = time.monotonic() + timeout
+    while not ready() and not stop:
+        if time.monotonic() > deadline:
+            raise RuntimeError(failure())
+        time.sleep(0.005)
 
 
 def _unused(_msg: object) -> None:
