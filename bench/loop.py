@@ -12,6 +12,9 @@
    teardown excluded; they are printed too).
 3. The same loop without a recorder (the four nodes placed and scheduled as `rths run` does,
    `ros.wait_for_recorder` false), timed by num_node: what the recording costs per step.
+4. During both loops, how busy the CPUs were (/proc/stat, sampled every 20 ms): the CPU time the
+   processes need per step, and the bound it puts on the step however they are scheduled, CPU time
+   per step / number of CPUs. Where that bound is above 3 raw hops, no placement meets the target.
 
 Targets (issue 3): real-time factor >= 0.25, a step costing at most 3 raw hops; goal: real time.
 The step is set against both hops: the raw-CDR wait-set hop (the loop's own path: the stricter
@@ -24,13 +27,16 @@ run (start-up, writing the bag from the recorder's journal and teardown included
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,18 +45,67 @@ LOOP_DOMAIN = 230
 END = 999_999_999
 """The stamp (ns) that ends a ping-pong."""
 RESEND_S = 1.0
+PEER_ACK_S = 10.0
+"""How long a peer waits for the other to acknowledge its last samples."""
+CPU_SAMPLE_S = 0.02
+
+
+class CpuSampler:
+    """Busy CPU time of the CPUs this process may use, sampled from /proc/stat in a thread."""
+
+    def __init__(self, cpus: list[int]) -> None:
+        self.names = {f'cpu{cpu}' for cpu in cpus}
+        self.samples: list[tuple[float, float]] = []
+        """(seconds since the epoch, busy CPU-seconds since boot summed over the CPUs)."""
+        self._stop = threading.Event()
+        self._tick = os.sysconf('SC_CLK_TCK')
+
+    def _busy(self) -> float:
+        busy = 0
+        with open('/proc/stat', encoding='ascii') as stat:
+            for line in stat:
+                name, *fields = line.split()
+                if name in self.names:  # user nice system idle iowait irq softirq steal ...
+                    values = [int(v) for v in fields[:8]]
+                    busy += sum(values) - values[3] - values[4]
+        return busy / self._tick
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            self.samples.append((time.time(), self._busy()))
+            self._stop.wait(CPU_SAMPLE_S)
+
+    @contextlib.contextmanager
+    def running(self) -> Iterator[CpuSampler]:
+        """Sample while the block runs."""
+        thread = threading.Thread(target=self._run, daemon=True)
+        thread.start()
+        try:
+            yield self
+        finally:
+            self._stop.set()
+            thread.join()
+
+    def busy_between(self, start: float, end: float) -> float:
+        """Busy CPU-seconds from ``start`` to ``end`` (seconds since the epoch), to the nearest samples."""
+        def at(when: float) -> float:
+            return min(self.samples, key=lambda sample: abs(sample[0] - when))[1]
+
+        return at(end) - at(start)
+
 
 
 def peer(role: str, round_trips: int, plain: bool) -> None:
     """One side of the ping-pong (run in its own process); ``plain``: messages and spin_once instead of raw CDR."""
     import rclpy  # noqa: PLC0415 - only in the peer processes
     from geometry_msgs.msg import PoseStamped  # noqa: PLC0415
+    from rclpy.duration import Duration  # noqa: PLC0415
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy  # noqa: PLC0415
     from rclpy.node import Node  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
     from rths_common import cdr  # noqa: PLC0415
-    from rths_common.ros import LOOP_QOS, prepare_environment  # noqa: PLC0415
+    from rths_common.ros import LOOP_QOS, prepare_environment, shut_down  # noqa: PLC0415
 
     prepare_environment()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -111,9 +166,8 @@ def peer(role: str, round_trips: int, plain: bool) -> None:
                 times.append(time.perf_counter_ns() - start)
         send(END)
         print(json.dumps({'hop_us': [t / 2e3 for t in times]}), flush=True)
-    pub.wait_for_all_acked()
-    node.destroy_node()
-    rclpy.shutdown()
+    pub.wait_for_all_acked(Duration(seconds=PEER_ACK_S))
+    shut_down(node, 0)  # the figures are out: a teardown that hangs in Fast DDS must not hold the benchmark
 
 
 def raw_hop(round_trips: int, cpus: tuple[int, int] | None = None, plain: bool = False) -> list[float]:
@@ -128,7 +182,8 @@ def raw_hop(round_trips: int, cpus: tuple[int, int] | None = None, plain: bool =
     pong = subprocess.Popen(command('pong'), env=env)
     try:
         ping = subprocess.run(command('ping'), env=env, capture_output=True, text=True, timeout=600, check=True)
-        pong.wait(timeout=60)
+        with contextlib.suppress(subprocess.TimeoutExpired):  # the ping has its figures; a stuck pong is killed
+            pong.wait(timeout=60)
     finally:
         if pong.poll() is None:
             pong.kill()
@@ -145,12 +200,18 @@ def loop(scenario: str) -> dict[str, float]:
         summary = json.loads((out / 'summary.json').read_text())
     assert summary['finished'], summary['reason']
     steps = summary['samples'] - 1
+    first, last = summary['extra']['loop_window_epoch_s']
     return {'steps': steps, 'loop_s': summary['extra']['loop_wall_time_s'], 'run_s': summary['wall_time_s'],
-            'simulated_s': steps * 1e-4, 'cpu_s': sum(v for v in summary['extra']['cpu_s'].values() if v)}
+            'simulated_s': steps * 1e-4, 'cpu_s': sum(v for v in summary['extra']['cpu_s'].values() if v),
+            'loop_from': first, 'loop_to': last,
+            **{f'timeline {phase}': at for phase, at in summary['extra']['timeline_s'].items()}}
 
 
-def unrecorded_loop(scenario: str) -> float:
-    """Seconds of num_node's loop (first sample to last acknowledged) with no recorder in the graph."""
+def unrecorded_loop(scenario: str) -> tuple[float, float]:
+    """Seconds of num_node's loop (first sample to last acknowledged) with no recorder in the graph, and its end.
+
+    The end is in seconds since the epoch.
+    """
     from rths_bringup import config  # noqa: PLC0415 - not needed by the peers
     from rths_bringup.launcher import NODES, clean_shared_memory, domain, graph_for, node_command  # noqa: PLC0415
     from rths_common.params import to_yaml  # noqa: PLC0415
@@ -171,7 +232,7 @@ def unrecorded_loop(scenario: str) -> float:
         status = graph.status('num_node')
     if status is None or status['status'] != 'finished':
         raise RuntimeError(f'the unrecorded loop did not finish: {status}')
-    return float(status['loop_s'])
+    return float(status['loop_s']), float(status['loop_ended_at'])
 
 
 def measure(round_trips: int, scenario: str) -> dict[str, float]:
@@ -183,10 +244,17 @@ def measure(round_trips: int, scenario: str) -> dict[str, float]:
                'hop_p90_us': sorted(hops)[int(0.9 * len(hops))], 'round_trips': len(hops)}
     figures |= {f'hop {name}': statistics.median(raw_hop(round_trips, pair)) for name, pair in placed.items()}
     figures['plain_hop_us'] = statistics.median(raw_hop(round_trips, plain=True))
-    recorded = loop(scenario)
+    with CpuSampler(cpus).running() as sampler:
+        recorded = loop(scenario)
+        unrecorded_s, unrecorded_end = unrecorded_loop(scenario)
     figures |= recorded
-    figures['step_us'] = recorded['loop_s'] / recorded['steps'] * 1e6
-    figures['unrecorded_us'] = unrecorded_loop(scenario) / recorded['steps'] * 1e6
+    steps = recorded['steps']
+    figures['step_us'] = recorded['loop_s'] / steps * 1e6
+    figures['unrecorded_us'] = unrecorded_s / steps * 1e6
+    figures['cpus'] = len(cpus)
+    figures['cpu_step_us'] = sampler.busy_between(recorded['loop_from'], recorded['loop_to']) / steps * 1e6
+    unrecorded_busy = sampler.busy_between(unrecorded_end - unrecorded_s, unrecorded_end)
+    figures['unrecorded_cpu_step_us'] = unrecorded_busy / steps * 1e6
     figures['rtf_loop'] = recorded['simulated_s'] / recorded['loop_s']
     figures['rtf_run'] = recorded['simulated_s'] / recorded['run_s']
     return figures
@@ -204,8 +272,17 @@ def report(f: dict[str, float], scenario: str) -> None:
     print(f'distributed {scenario} loop with recording: {f["steps"]:.0f} steps in {f["loop_s"]:.2f} s '
           f'= {step:.1f} us per step ({f["run_s"]:.2f} s with start-up and teardown); '
           f'CPU of the five processes {f["cpu_s"]:.1f} s')
+    phases = ', '.join(f'{key.removeprefix("timeline ")} {value:.2f} s' for key, value in f.items()
+                       if key.startswith('timeline '))
+    print(f'  the whole run, seconds from its start: {phases}')
     print(f'the same loop without a recorder: {f["unrecorded_us"]:.1f} us per step = {f["unrecorded_us"] / hop:.2f} '
           f'raw hops (recording costs {step - f["unrecorded_us"]:.1f} us per step)')
+    for label, cpu_key, step_key in (('with recording', 'cpu_step_us', 'step_us'),
+                                     ('without a recorder', 'unrecorded_cpu_step_us', 'unrecorded_us')):
+        bound = f[cpu_key] / f['cpus']
+        print(f'CPU busy {label}: {f[cpu_key]:.1f} us per step over {f["cpus"]:.0f} CPUs '
+              f'({100 * bound / f[step_key]:.0f} % busy); bound on the step however scheduled: '
+              f'{bound:.1f} us = {bound / hop:.2f} raw hops')
     print(f'step / raw hop = {step / hop:.2f} hops (target <= 3: {verdict(step <= 3 * hop)})'
           + ''.join(f'; {step / median:.2f} hops of the hop on {name}' for name, median in pinned.items()))
     print(f'step / plain rclpy hop = {step / plain:.2f} hops (target <= 3: {verdict(step <= 3 * plain)})')
@@ -229,6 +306,10 @@ def summarise(runs: list[dict[str, float]]) -> None:
           f'{median("unrecorded_us"):.1f} us')
     print(f'step / raw hop: median {statistics.median(raw_hops):.2f} ({met([h <= 3 for h in raw_hops])}); '
           f'step / plain rclpy hop: median {statistics.median(plain_hops):.2f} ({met([h <= 3 for h in plain_hops])})')
+    bounds = [run['cpu_step_us'] / run['cpus'] / run['hop_us'] for run in runs]
+    print(f'CPU bound on the step with recording: median {statistics.median(bounds):.2f} raw hops '
+          f'(above 3 in {sum(b > 3 for b in bounds)} of {len(bounds)} runs), CPU per step median '
+          f'{median("cpu_step_us"):.1f} us, without a recorder {median("unrecorded_cpu_step_us"):.1f} us')
     print(f'real-time factor: loop median {median("rtf_loop"):.3f} ({met([r["rtf_loop"] >= 0.25 for r in runs])}), '
           f'whole run median {median("rtf_run"):.3f} ({met([r["rtf_run"] >= 0.25 for r in runs])})')
 

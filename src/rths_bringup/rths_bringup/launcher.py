@@ -585,12 +585,16 @@ def _summary(params: Parameters, graph: Graph, fault: Fault | None, stop: StopRe
 
 
 def _loop_timing(graph: Graph, simulated: float) -> dict[str, float]:
-    """Wall time from the first sample to the last at the recorder: the loop without start-up and teardown."""
+    """Wall time from the first sample to the last at the recorder: the loop without start-up and teardown.
+
+    Also when that was (seconds since the epoch), so that a benchmark can tell what the machine did meanwhile.
+    """
     done = graph.recorder_done or {}
     first, last = done.get('first_at'), done.get('last_at')
     if not first or not last or last <= first:
         return {}
-    return {'loop_wall_time_s': last - first, 'loop_real_time_factor': simulated / (last - first)}
+    return {'loop_wall_time_s': last - first, 'loop_real_time_factor': simulated / (last - first),
+            'loop_window_epoch_s': [first, last]}
 
 
 def _final_state(bag: Path, namespace: str, dt: float) -> dict[str, Any]:

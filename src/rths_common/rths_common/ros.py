@@ -348,19 +348,24 @@ class LockstepNode:
                 self.log.warning(f'not every reader acknowledged {topic} within {limit} s')
 
     def close(self, exit_code: int = EXIT_FAILED) -> None:
-        """Destroy the node and shut rclpy down; safe to call twice.
-
-        Fast DDS 2.14 can deadlock destroying a participant while peers vanish at the same
-        moment (seen here once in some ten runs, spinning in DomainParticipant::set_listener).
-        The status is written by then, so a watchdog ends the process if the teardown hangs.
-        """
+        """Destroy the node and shut rclpy down (`shut_down`: the status is written by then); safe to call twice."""
         if ok():
-            watchdog = threading.Timer(CLOSE_TIMEOUT_S, os._exit, (exit_code,))
-            watchdog.daemon = True
-            watchdog.start()
-            self.node.destroy_node()
-            rclpy.shutdown()
-            watchdog.cancel()
+            shut_down(self.node, exit_code)
+
+
+def shut_down(node: Node, exit_code: int) -> None:
+    """Destroy ``node`` and shut rclpy down; if that hangs, end the process with ``exit_code``.
+
+    Fast DDS 2.14 can deadlock destroying a participant while peers vanish at the same
+    moment (seen here once in some ten runs, spinning in DomainParticipant::set_listener),
+    so a watchdog ends the process after `CLOSE_TIMEOUT_S`: call it once nothing is left to say.
+    """
+    watchdog = threading.Timer(CLOSE_TIMEOUT_S, os._exit, (exit_code,))
+    watchdog.daemon = True
+    watchdog.start()
+    node.destroy_node()
+    rclpy.shutdown()
+    watchdog.cancel()
 
 
 def _never_called(_msg: object) -> None:  # the wait set takes the messages itself
@@ -410,6 +415,7 @@ def run_node(name: str, build: Callable[[list[str] | None], LockstepNode], args:
         node.report['cpu_s'] = time.process_time()
         if node.loop_started is not None:
             node.report['loop_s'] = time.monotonic() - node.loop_started
+            node.report['loop_ended_at'] = time.time()  # seconds since the epoch, for benchmarks
         write_status(name, 'finished', f'{name}: all {node.samples} samples', last_sample=node.last_stamp,
                      **node.report)
         code = EXIT_FINISHED
