@@ -65,9 +65,9 @@ class CpuSampler:
         with open('/proc/stat', encoding='ascii') as stat:
             for line in stat:
                 name, *fields = line.split()
-                if name in self.names:  # user nice system idle iowait irq softirq steal ...
-                    values = [int(v) for v in fields[:8]]
-                    busy += sum(values) - values[3] - values[4]
+                if name in self.names:  # user nice system idle iowait irq softirq (steal: the host's)
+                    user, nice, system, _idle, _iowait, irq, softirq = (int(v) for v in fields[:7])
+                    busy += user + nice + system + irq + softirq
         return busy / self._tick
 
     def _run(self) -> None:
