@@ -2,12 +2,13 @@
 
 There is no ``ros2 launch`` here, so this does its job: it gives the run its own
 ROS_DOMAIN_ID and localhost-only discovery, starts the nodes with the run's
-resolved parameter file and, once they are connected, the recorder (the nodes
-wait for it before the first sample), chooses each process' scheduling and CPU,
-shows progress, and ends every process it started. A node that dies, hangs or
-refuses its input ends the run: the others are stopped, the recorder closes the
-bag with every sample it got, and the summary names the node and the last t_k
-it published.
+resolved parameter file and the recorder beside them (it subscribes once the
+nodes are connected; they wait for it before the first sample), chooses each
+process' scheduling and CPU, shows progress, and ends every process it started.
+A node that dies, hangs or refuses its input ends the run: the others are
+stopped, the bag is written with every sample the recorder got (by the launcher,
+from the recorder's journal, if the recorder itself was killed), and the summary
+names the node and the last t_k it published.
 """
 
 from __future__ import annotations
@@ -584,7 +585,7 @@ def _summary(params: Parameters, graph: Graph, fault: Fault | None, stop: StopRe
         versions=versions())
 
 
-def _loop_timing(graph: Graph, simulated: float) -> dict[str, float]:
+def _loop_timing(graph: Graph, simulated: float) -> dict[str, float | list[float]]:
     """Wall time from the first sample to the last at the recorder: the loop without start-up and teardown.
 
     Also when that was (seconds since the epoch), so that a benchmark can tell what the machine did meanwhile.

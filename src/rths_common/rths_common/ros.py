@@ -172,8 +172,9 @@ class LockstepNode:
 
         Both directions of every match are awaited: a reader that has not yet discovered a
         writer drops its samples. Then a marker file tells the launcher that the loop is
-        connected: it starts the recorder only then, so that every writer serves its loop
-        readers before the recorder (Fast DDS delivers in matching order; 20 % faster per step).
+        connected: it lets the recorder subscribe only then (`RECORDER_GO_FILE`), so that every
+        writer serves its loop readers before the recorder (Fast DDS delivers in matching order;
+        20 % faster per step).
         """
         deadline = time.monotonic_ns() + self.startup_timeout_ns
         self._wait_for_readers_of_outputs(lambda topic: len(topic.consumers), deadline, '')
