@@ -87,3 +87,16 @@ def test_preloads_hold_the_disc_at_rest(paper, excitation):
         disc.advance(excitation.at(0.0), f_npc, 1e-4)
     assert disc.pose() == pytest.approx((0.0, 0.0835, math.pi / 8), abs=1e-15)
     assert (disc.vx, disc.vy, disc.vphi) == pytest.approx((0, 0, 0), abs=1e-13)
+
+
+def test_the_next_interface_pose_is_known_before_the_feedback(paper):
+    """What num_node sends ahead is, bit for bit, what the disc reaches whatever feedback comes (MODEL.md §9)."""
+    exc = (0.001, 0.0835 + 0.002, math.pi / 8 - 0.01, 0.0, 0.0, 0.0)
+    discs = [Disc(paper.num, paper.world.g) for _ in range(3)]
+    for disc in discs:
+        disc.x, disc.vx, disc.vy, disc.vphi = 0.002, 0.01, -0.02, 0.3
+    ahead_pose, ahead_ip = discs[0].next_pose(1e-4), discs[0].next_interface_pose(1e-4)
+    for disc, f_npc in zip(discs, [(0.0, 0.0, 0.0), (1.0, 4.0, 0.1), (-3e3, 2e4, -50.0)], strict=True):
+        disc.advance(exc, f_npc, 1e-4)
+        assert disc.pose() == ahead_pose and disc.interface_pose() == ahead_ip  # exact, not approximate
+    assert len({disc.next_pose(1e-4) for disc in discs}) == 3  # the feedback reaches the pose a step later

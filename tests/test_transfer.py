@@ -59,6 +59,26 @@ def test_lag_output_does_not_depend_on_this_steps_command():
     assert ts.output()[0] > 0 and ts.output()[0] < ts.output()[1] < ts.output()[2]  # driven by the t_0 command
 
 
+def test_lag_output_of_the_next_step_does_not_depend_on_this_steps_command():
+    """What transfer_node sends ahead is, bit for bit, what the lag reaches (MODEL.md §7, §9)."""
+    systems = [TransferSystem(params('lag'), (0.0, 0.0, 0.0)) for _ in range(2)]
+    for ts in systems:
+        ts.command((1.0, 2.0, 3.0))
+        ts.advance(1e-4)  # the lag now moves: its rate is set by the command of t_0
+    ahead = systems[0].next_output(1e-4)
+    assert ahead[0] > 0
+    for ts, command in zip(systems, [(5.0, 5.0, 5.0), (-1.0, 0.0, 2.0)], strict=True):
+        ts.command(command)
+        ts.advance(1e-4)
+        assert ts.output() == ahead  # exact, not approximate
+    assert systems[0].next_output(1e-4) != systems[1].next_output(1e-4)  # the command shows two steps later
+
+
+def test_the_ideal_mode_has_no_next_output_before_its_command():
+    with pytest.raises(ValueError, match='passes the command through'):
+        TransferSystem(params('ideal'), (0.0, 0.0, 0.0)).next_output(1e-4)
+
+
 def test_ideal_mode_passes_the_command_through():
     ts = TransferSystem(params('ideal'), (0.0, 0.0, 0.0))
     assert not ts.strictly_proper

@@ -106,10 +106,11 @@ def cpu_placement(pin: bool, cpus: Sequence[int]) -> dict[str, int]:
     On a machine with fewer CPUs than the loop has processes (2 here), neighbours in the
     loop share a CPU: transfer_node passes q'_IP to exp_node and npc_node passes F_m^NPC to
     num_node without crossing CPUs (a wake-up across CPUs costs twice as much here: 79 against
-    42 us per hop), while the two halves of the loop, each with one of the two samples in
-    flight, run on their own CPU. The recorder, idle-priority, shares the second CPU: the best
-    of the three places measured (bench/loop.py). Measured 10-15 % more steps per second than
-    leaving the placement to the scheduler; with as many CPUs as processes nothing is pinned.
+    42 us per hop), while the two halves of the loop, each working ahead on its own samples,
+    run on their own CPU. The recorder, idle-priority, shares the second CPU: the best of the
+    three places measured (bench/loop.py). Measured 25 % more steps per second than leaving the
+    placement to the scheduler (10-15 % while fewer samples were in flight); with as many CPUs
+    as processes nothing is pinned.
     """
     if not pin or len(cpus) < len(CPU_GROUPS) or len(cpus) > len(NODES):
         return {}

@@ -19,8 +19,13 @@ class RigidBody(Protocol):
 
 def diverged(body: RigidBody, bound: float) -> bool:
     """|x|, |y| or |φ| above ``bound`` (m, rad), or any state NaN or infinite (NaN fails every comparison)."""
-    return not (abs(body.x) <= bound and abs(body.y) <= bound and abs(body.phi) <= bound
-                and math.isfinite(body.vx + body.vy + body.vphi))
+    return not (pose_within((body.x, body.y, body.phi), bound) and math.isfinite(body.vx + body.vy + body.vphi))
+
+
+def pose_within(pose: tuple[float, float, float], bound: float) -> bool:
+    """|x|, |y| and |φ| at most ``bound`` (m, rad): the pose half of `diverged`, for a pose known ahead of its rates."""
+    x, y, phi = pose
+    return abs(x) <= bound and abs(y) <= bound and abs(phi) <= bound
 
 
 def describe(name: str, body: RigidBody) -> str:

@@ -37,6 +37,17 @@ class Disc:
         """q_IP, the motion commanded to the transfer system (§3)."""
         return interface_pose(self.x, self.y, self.phi, self._r)
 
+    def next_pose(self, dt: float) -> Pose2:
+        """The centre and angle at t_{k+1}: explicit Euler moves them with the rates at t_k alone (§9).
+
+        So they, and q_IP(t_{k+1}), are known before the feedback of t_k: `advance` sets exactly these.
+        """
+        return (self.x + dt * self.vx, self.y + dt * self.vy, self.phi + dt * self.vphi)
+
+    def next_interface_pose(self, dt: float) -> Pose2:
+        """q_IP(t_{k+1}), bit for bit what `interface_pose` gives after `advance`, whatever the feedback."""
+        return interface_pose(*self.next_pose(dt), self._r)
+
     def _pd(self, exc: Excitation6) -> Wrench2:
         (kx, ky, kphi), (dx, dy, dphi) = self._k_p, self._k_d
         return (kx * (exc[0] - self.x) + dx * (exc[3] - self.vx),
@@ -64,6 +75,5 @@ class Disc:
         ax = (pd[0] + f_0[0] - f_x) / self._m
         ay = (pd[1] + f_0[1] - self._m * self._g - f_y) / self._m
         aphi = (pd[2] + f_0[2] - m_z - lever_cross(self.phi, self._r, f_x, f_y)) / self._j
-        self.x, self.vx = self.x + dt * self.vx, self.vx + dt * ax
-        self.y, self.vy = self.y + dt * self.vy, self.vy + dt * ay
-        self.phi, self.vphi = self.phi + dt * self.vphi, self.vphi + dt * aphi
+        self.x, self.y, self.phi = self.next_pose(dt)
+        self.vx, self.vy, self.vphi = self.vx + dt * ax, self.vy + dt * ay, self.vphi + dt * aphi

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sys
 
-from rths_common.divergence import describe, diverged
+from rths_common.divergence import describe, diverged, pose_within
 from rths_common.ros import LockstepError, LockstepNode, run_node
 from rths_common.topics import CLOCK_TOPIC, IP_COMMAND, NUM_STATE, WRENCH_FEEDBACK
 from rths_num.disc import Disc
@@ -16,7 +16,11 @@ from rths_num.excitation import Excitation
 
 
 class NumNode(LockstepNode):
-    """Per sample k: q_IP(t_k) on ip/command, /clock, the disc's pose; then F_m^NPC(t_k) in, and the disc steps."""
+    """Per sample k: /clock and the disc's pose; then q_IP(t_{k+1}) on ip/command, F_m^NPC(t_k) in, and the disc steps.
+
+    Explicit Euler moves the disc's pose with its rates alone (MODEL.md §9), so q_IP(t_{k+1})
+    is out before the feedback of t_k arrives: the loop has one more sample in flight.
+    """
 
     def __init__(self, args: list[str] | None = None) -> None:
         super().__init__('num_node', [WRENCH_FEEDBACK], [IP_COMMAND, CLOCK_TOPIC, NUM_STATE], args)
@@ -34,11 +38,14 @@ class NumNode(LockstepNode):
                 raise LockstepError('diverged', f'{self.name}: diverged at sample {k} (t = {k * dt:.4f} s): '
                                     f'{describe("disc", disc)}; bound {bound} m or rad', sample=k)
             exc = excitation.at(k * dt)
-            self.publish_pose(IP_COMMAND.name, k, disc.interface_pose())  # the critical path first
+            if k == 0:
+                self.publish_pose(IP_COMMAND.name, k, disc.interface_pose())
             self.publish_clock(k)
             self.publish_pose(NUM_STATE.name, k, disc.pose())
             if k == last:
                 break
+            if pose_within(disc.next_pose(dt), bound):  # if not, the check of sample k + 1 ends the run
+                self.publish_pose(IP_COMMAND.name, k + 1, disc.next_interface_pose(dt))  # the critical path first
             f_npc = self.receive_wrench(WRENCH_FEEDBACK.name, k)
             if k == 0:
                 self.report['preloads'] = dict(zip(('f_0x', 'f_0y', 'm_0'), disc.set_preloads(exc, f_npc),

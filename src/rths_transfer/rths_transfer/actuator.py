@@ -41,10 +41,14 @@ class SecondOrderLag:
         self._two_zeta_w = 2.0 * zeta * omega
         self.q, self.v = initial, 0.0
 
+    def next_q(self, dt: float) -> float:
+        """The output q' at t_{k+1}: explicit Euler moves it with the rate at t_k alone, before u_k is known."""
+        return self.q + dt * self.v
+
     def advance(self, u: float, dt: float) -> None:
         """Step from t_k to t_{k+1} with input u_k."""
         a = self._w2 * (u - self.q) - self._two_zeta_w * self.v
-        self.q, self.v = self.q + dt * self.v, self.v + dt * a
+        self.q, self.v = self.next_q(dt), self.v + dt * a
 
 
 class TransferSystem:
@@ -52,7 +56,8 @@ class TransferSystem:
 
     Per step: `command` with q_IP(t_k), then `output` is q'_IP(t_k), then `advance`.
     When `strictly_proper` (lag mode), `output` does not depend on that step's
-    command, so a node may publish it before the command arrives.
+    command, and `next_output` (the output of the next step) not even on the one
+    before: a node may publish q'_IP two steps ahead of the commands it has.
     """
 
     __slots__ = ('strictly_proper', '_delays', '_lags', '_u')
@@ -78,6 +83,18 @@ class TransferSystem:
             lx, ly, lphi = self._lags
             return (lx.q, ly.q, lphi.q)
         return self._u
+
+    def next_output(self, dt: float) -> Pose2:
+        """In lag mode, q'_IP(t_{k+1}) before this step's command: what `output` gives after `advance`.
+
+        The lag's output is its position state, which explicit Euler moves with the rate at t_k
+        alone; the command of t_k reaches the output only at t_{k+2}, so a node may send
+        q'_IP(t_{k+1}) once it has the commands up to t_{k−1}.
+        """
+        if not self.strictly_proper:
+            raise ValueError('the ideal transfer system passes the command through: its next output is not known yet')
+        lx, ly, lphi = self._lags
+        return (lx.next_q(dt), ly.next_q(dt), lphi.next_q(dt))
 
     def advance(self, dt: float) -> None:
         """Step the lags from t_k to t_{k+1} with this step's delayed command."""
