@@ -113,7 +113,7 @@ def test_distributed_bag_equals_the_in_process_bag(scenario, study_dir, tmp_path
 
 
 def test_a_diverging_run_stops_where_the_engine_stops(tmp_path, clean_machine):
-    """The study's signed normalisation diverges (MODEL.md §8, §10); nodes that work ahead send at most two more samples.
+    """The study's signed normalisation diverges (MODEL.md §8, §10); nodes working ahead send at most two samples more.
 
     The engine with a wider bound computes past the divergence with the same numbers, so it
     checks the samples the nodes sent ahead of the stop too.
@@ -121,6 +121,7 @@ def test_a_diverging_run_stops_where_the_engine_stops(tmp_path, clean_machine):
     signed = ('--set', 'npc.normalization=signed')
     engine = finish([*RTHS, 'sim', '-s', 'npc', '-o', str(tmp_path / 'sim'), *signed])
     wider = finish([*RTHS, 'sim', '-s', 'npc', '-o', str(tmp_path / 'wider'), *signed, '--set', 'run.state_bound=1e6'])
+    assert summary_of(tmp_path / 'wider')['samples'] > summary_of(tmp_path / 'sim')['samples'] + 2, wider.stderr
     done = finish(rths_run(tmp_path / 'run', 'npc', *signed))
     assert done.returncode == engine.returncode == 1, done.stderr[-2000:]
     summary, stopped = summary_of(tmp_path / 'run'), summary_of(tmp_path / 'sim')
@@ -128,7 +129,6 @@ def test_a_diverging_run_stops_where_the_engine_stops(tmp_path, clean_machine):
     assert summary['samples'] == stopped['samples'] < 40001
     assert summary['reason'].startswith(f'num_node: diverged at sample {stopped["samples"]} ')
     got, wanted = messages(tmp_path / 'run' / 'bag'), messages(tmp_path / 'wider' / 'bag')
-    assert len(wanted['/rths/ip/command']) > stopped['samples'] + 2
     for topic, raws in got.items():
         assert stopped['samples'] <= len(raws) <= stopped['samples'] + 2, topic
         assert raws == wanted[topic][:len(raws)], topic
