@@ -94,7 +94,6 @@ class CpuSampler:
         return at(end) - at(start)
 
 
-
 def peer(role: str, round_trips: int, plain: bool) -> None:
     """One side of the ping-pong (run in its own process); ``plain``: messages and spin_once instead of raw CDR."""
     import rclpy  # noqa: PLC0415 - only in the peer processes

@@ -120,11 +120,12 @@ def test_a_diverging_run_stops_where_the_engine_stops(tmp_path, clean_machine):
     """
     signed = ('--set', 'npc.normalization=signed')
     engine = finish([*RTHS, 'sim', '-s', 'npc', '-o', str(tmp_path / 'sim'), *signed])
+    stopped = summary_of(tmp_path / 'sim')
     wider = finish([*RTHS, 'sim', '-s', 'npc', '-o', str(tmp_path / 'wider'), *signed, '--set', 'run.state_bound=1e6'])
-    assert summary_of(tmp_path / 'wider')['samples'] > summary_of(tmp_path / 'sim')['samples'] + 2, wider.stderr
+    assert summary_of(tmp_path / 'wider')['samples'] > stopped['samples'] + 2, wider.stderr
     done = finish(rths_run(tmp_path / 'run', 'npc', *signed))
     assert done.returncode == engine.returncode == 1, done.stderr[-2000:]
-    summary, stopped = summary_of(tmp_path / 'run'), summary_of(tmp_path / 'sim')
+    summary = summary_of(tmp_path / 'run')
     assert summary['status'] == stopped['status'] == 'diverged'
     assert summary['samples'] == stopped['samples'] < 40001
     assert summary['reason'].startswith(f'num_node: diverged at sample {stopped["samples"]} ')

@@ -95,7 +95,8 @@ def test_the_next_interface_pose_is_known_before_the_feedback(paper):
     discs = [Disc(paper.num, paper.world.g) for _ in range(3)]
     for disc in discs:
         disc.x, disc.vx, disc.vy, disc.vphi = 0.002, 0.01, -0.02, 0.3
-    ahead_pose, ahead_ip = discs[0].next_pose(1e-4), discs[0].next_interface_pose(1e-4)
+    ahead_pose = discs[0].next_pose(1e-4)
+    ahead_ip = discs[0].interface_pose_at(ahead_pose)
     for disc, f_npc in zip(discs, [(0.0, 0.0, 0.0), (1.0, 4.0, 0.1), (-3e3, 2e4, -50.0)], strict=True):
         disc.advance(exc, f_npc, 1e-4)
         assert disc.pose() == ahead_pose and disc.interface_pose() == ahead_ip  # exact, not approximate

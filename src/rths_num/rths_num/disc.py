@@ -37,16 +37,16 @@ class Disc:
         """q_IP, the motion commanded to the transfer system (§3)."""
         return interface_pose(self.x, self.y, self.phi, self._r)
 
+    def interface_pose_at(self, pose: Pose2) -> Pose2:
+        """q_IP of the disc at ``pose`` (centre and angle), e.g. at `next_pose`."""
+        return interface_pose(*pose, self._r)
+
     def next_pose(self, dt: float) -> Pose2:
         """The centre and angle at t_{k+1}: explicit Euler moves them with the rates at t_k alone (§9).
 
         So they, and q_IP(t_{k+1}), are known before the feedback of t_k: `advance` sets exactly these.
         """
         return (self.x + dt * self.vx, self.y + dt * self.vy, self.phi + dt * self.vphi)
-
-    def next_interface_pose(self, dt: float) -> Pose2:
-        """q_IP(t_{k+1}), bit for bit what `interface_pose` gives after `advance`, whatever the feedback."""
-        return interface_pose(*self.next_pose(dt), self._r)
 
     def _pd(self, exc: Excitation6) -> Wrench2:
         (kx, ky, kphi), (dx, dy, dphi) = self._k_p, self._k_d

@@ -44,8 +44,9 @@ class NumNode(LockstepNode):
             self.publish_pose(NUM_STATE.name, k, disc.pose())
             if k == last:
                 break
-            if pose_within(disc.next_pose(dt), bound):  # if not, the check of sample k + 1 ends the run
-                self.publish_pose(IP_COMMAND.name, k + 1, disc.next_interface_pose(dt))  # the critical path first
+            ahead = disc.next_pose(dt)
+            if pose_within(ahead, bound):  # if not, the check of sample k + 1 ends the run
+                self.publish_pose(IP_COMMAND.name, k + 1, disc.interface_pose_at(ahead))  # the critical path first
             f_npc = self.receive_wrench(WRENCH_FEEDBACK.name, k)
             if k == 0:
                 self.report['preloads'] = dict(zip(('f_0x', 'f_0y', 'm_0'), disc.set_preloads(exc, f_npc),
