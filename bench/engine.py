@@ -15,12 +15,11 @@ the engine slower, measured in this one run.
 from __future__ import annotations
 
 import argparse
-import statistics
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
+
+from baseline import interleaved
 
 from rths_bringup.runs import create_run_dir, simulate
 from rths_common import config
@@ -48,43 +47,11 @@ def with_bag(scenario: str, storage: str, folder: Path) -> float:
     return elapsed
 
 
-ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ('rths_common', 'rths_num', 'rths_safety', 'rths_transfer', 'rths_exp', 'rths_npc', 'rths_comp',
-            'rths_stewart', 'rths_engine', 'rths_analysis', 'rths_bringup')
-TIMED = """
-import sys, time
-root = sys.argv[1]
-sys.path[:0] = [f'{root}/src/{p}' for p in sys.argv[3:]]
-from pathlib import Path
-from rths_common import config
-from rths_engine.engine import Simulation
-params, _ = config.resolve(Path(root) / 'config', sys.argv[2], [], [])
-Simulation(params).run(100)
-start = time.process_time()
-Simulation(params).run()
-print(time.process_time() - start)
-"""
-
-
-def cpu_seconds(root: Path, scenario: str) -> float:
-    """CPU seconds of one complete run of the engine of the checkout ``root``, in a process of its own."""
-    done = subprocess.run([sys.executable, '-c', TIMED, str(root), scenario, *PACKAGES], cwd='/', check=True,
-                          capture_output=True, text=True, timeout=600)
-    return float(done.stdout.split()[-1])
-
-
 def against_baseline(baseline: Path, scenarios: list[str], repeat: int) -> None:
     """This checkout's engine against the baseline's, interleaved, CPU seconds per run."""
     print(f'\nengine alone, CPU seconds, this checkout against {baseline} ({repeat * 2 + 1} interleaved runs each):')
     for scenario in scenarios:
-        times: dict[str, list[float]] = {'this': [], 'baseline': []}
-        for _ in range(repeat * 2 + 1):
-            times['baseline'].append(cpu_seconds(baseline, scenario))
-            times['this'].append(cpu_seconds(ROOT, scenario))
-        this, base = statistics.median(times['this']), statistics.median(times['baseline'])
-        print(f'  {scenario:24} this {this:.3f} s, baseline {base:.3f} s: ratio {this / base:.3f} '
-              f'(spread {min(times["this"]):.3f}-{max(times["this"]):.3f} against '
-              f'{min(times["baseline"]):.3f}-{max(times["baseline"]):.3f})')
+        interleaved(scenario, baseline, scenario, [], repeat * 2 + 1)
 
 
 def main() -> None:

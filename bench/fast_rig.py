@@ -16,13 +16,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from baseline import interleaved
 
 from rths_analysis.platform_study import THROUGH_ACTUATOR, platform_runs
 from rths_common import config
@@ -35,44 +33,12 @@ def load() -> str:
     return ' '.join(Path('/proc/loadavg').read_text().split()[:3])
 
 
-ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ('rths_common', 'rths_num', 'rths_safety', 'rths_transfer', 'rths_exp', 'rths_npc', 'rths_stewart',
-            'rths_engine', 'rths_analysis', 'rths_bringup')
-TIMED = """
-import sys, time
-root, servo = sys.argv[1], sys.argv[2]
-sys.path[:0] = [f'{root}/src/{p}' for p in sys.argv[3:]]
-from pathlib import Path
-from rths_common import config
-from rths_engine.engine import Simulation
-overrides = ['run.rig=stewart', f'stewart.servo={servo}', 'safety.enabled=false', 'run.t_stop=1.0']
-params, _ = config.resolve(Path(root) / 'config', 'no_npc', [], overrides)
-Simulation(params).run(100)
-start = time.process_time()
-Simulation(params).run()
-print(time.process_time() - start)
-"""
-
-
-def cpu_seconds(root: Path, servo: str) -> float:
-    """CPU seconds of 1 s of the platform's no_npc run on the scalar engine of the checkout ``root``."""
-    done = subprocess.run([sys.executable, '-c', TIMED, str(root), servo, *PACKAGES], cwd='/', check=True,
-                          capture_output=True, text=True, timeout=900)
-    return float(done.stdout.split()[-1])
-
-
 def against_baseline(baseline: Path, repeat: int) -> None:
     """This checkout's scalar engine on the platform against the baseline's, interleaved."""
     print(f'\nscalar engine on the platform, CPU seconds of 1 s, this checkout against {baseline}:')
     for servo in ('lag', 'cascade'):
-        times: dict[str, list[float]] = {'this': [], 'baseline': []}
-        for _ in range(repeat):
-            times['baseline'].append(cpu_seconds(baseline, servo))
-            times['this'].append(cpu_seconds(ROOT, servo))
-        this, base = statistics.median(times['this']), statistics.median(times['baseline'])
-        print(f'  no_npc/{servo:8} this {this:.3f} s, baseline {base:.3f} s: ratio {this / base:.3f} '
-              f'(spread {min(times["this"]):.3f}-{max(times["this"]):.3f} against '
-              f'{min(times["baseline"]):.3f}-{max(times["baseline"]):.3f})')
+        overrides = ['run.rig=stewart', f'stewart.servo={servo}', 'safety.enabled=false', 'run.t_stop=1.0']
+        interleaved(f'no_npc/{servo}', baseline, 'no_npc', overrides, repeat)
 
 
 def main() -> None:

@@ -13,7 +13,6 @@ driver) is taken as it is; a second publisher beside the loop's is left out samp
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Mapping, Sequence
 
@@ -21,10 +20,10 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from rths_bringup.errors import RecorderError
-from rths_common.handshake import READER_QOS, compared, disagreement
+from rths_common.handshake import READER_QOS, compared, disagreement, handshakes_taken
 from rths_common.handshake import TOPIC as HANDSHAKE
 from rths_common.params import Parameters
-from rths_common.ros import take, taken_subscription
+from rths_common.ros import taken_subscription
 from rths_common.topics import Topic
 
 NAME = 'recorder_node'
@@ -53,13 +52,8 @@ class RunGuard:
         """Per recorded topic, the endpoints seen publishing it: the run's."""
 
     def _take(self) -> None:
-        while (taken := take(self._subscription, String)) is not None:
-            try:
-                message = json.loads(taken.data)
-            except ValueError:
-                continue
-            if isinstance(message, dict):
-                self.heard[str(message.get('node'))] = message
+        for message in handshakes_taken(self._subscription):
+            self.heard[str(message.get('node'))] = message
 
     def _shaking(self) -> set[str]:
         """The nodes that publish a handshake, as discovery knows them."""

@@ -15,10 +15,11 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 from std_msgs.msg import String
 
 from rths_common.params import Parameters
@@ -82,6 +83,17 @@ def disagreement(me: str, mine: Mapping[str, object], theirs: Mapping[str, objec
     return '; '.join(said) or f'{peer} has other parameters than this node ({me})'
 
 
+def handshakes_taken(subscription: Subscription) -> Iterator[dict[str, object]]:
+    """The handshakes waiting on ``subscription``, each a node's JSON object (anything else is not one)."""
+    while (taken := take(subscription, String)) is not None:
+        try:
+            message = json.loads(taken.data)
+        except ValueError:
+            continue
+        if isinstance(message, dict):
+            yield message
+
+
 class Handshake:
     """The node's latched handshake and what its peers published."""
 
@@ -96,12 +108,8 @@ class Handshake:
         """Per peer, the handshake it published."""
 
     def _take(self) -> None:
-        while (taken := take(self._subscription, String)) is not None:
-            try:
-                message = json.loads(taken.data)
-            except ValueError:
-                continue
-            if isinstance(message, dict) and message.get('node') != self.name:
+        for message in handshakes_taken(self._subscription):
+            if message.get('node') != self.name:
                 self.heard[str(message.get('node'))] = message
 
     def _publishers(self) -> int:
