@@ -257,6 +257,23 @@ def test_each_run_is_compared_with_a_reference_of_its_own_plant():
         assert (reference.transfer.mode, reference.npc.enabled) == ('ideal', False)
 
 
+@pytest.mark.parametrize('rig', ['cartesian', 'stewart'])
+def test_cells_that_share_a_reference_key_have_the_same_reference_run(rig):
+    """A reference is computed once for the cells whose reference runs are equal, and only for those."""
+    from rths_engine.fast_rig import simulate_loop
+    from rths_study.sweep import reference_key
+
+    base = scenario('npc', 'run.t_stop=0.2', *(['run.rig=stewart', 'safety.enabled=false'] if rig == 'stewart' else []))
+    shared = plan(base, ['npc.g_p=0,800', 'transfer.f_n=8,12', 'transfer.zeta=0.5',
+                         'compensation.method=none,lead,ats', 'npc.t_lp=0.01,0.05', 'transfer.delay=0,20'], []).cells
+    assert len({reference_key(c.params) for c in shared}) == 1
+    first = simulate_loop(reference_of(shared[0].params)).rows
+    for cell in (shared[-1], shared[len(shared) // 2]):
+        assert np.array_equal(simulate_loop(reference_of(cell.params)).rows, first), cell.overrides
+    other = plan(base, ['exp.k_p_per=1e6,2e6', 'num.k_d.x=50,200', 'run.exchange_every=1,5'], []).cells
+    assert len({reference_key(c.params) for c in other}) == len(other)
+
+
 def test_a_platform_sweep_runs_the_platform_and_its_supervisor(tmp_path):
     """--set run.rig=stewart: each cell is the rig's loop (the scalar engine's rows); a supervised hold is 'stopped'."""
     from rths_engine.engine import ROW_TOPICS

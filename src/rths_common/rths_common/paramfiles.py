@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -24,9 +25,16 @@ def _flatten(tree: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
     return out
 
 
+_PARSERS = threading.local()
+
+
 def _yaml() -> YAML:
-    yaml = YAML(typ='safe', pure=True)  # YAML 1.2: 1e4 is a float, as for rcl's parser
-    yaml.default_flow_style = None
+    """The calling thread's parser: making one looks for ruamel's plug-ins on disk; a loader is not shared."""
+    yaml: YAML | None = getattr(_PARSERS, 'yaml', None)
+    if yaml is None:
+        yaml = YAML(typ='safe', pure=True)  # YAML 1.2: 1e4 is a float, as for rcl's parser
+        yaml.default_flow_style = None
+        _PARSERS.yaml = yaml
     return yaml
 
 

@@ -6,6 +6,7 @@ A wrong value is refused before anything runs (docs/ARCHITECTURE.md, Configurati
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 import re
 import typing
@@ -88,8 +89,14 @@ def from_flat(values: Mapping[str, object]) -> Parameters:
     for key, value in checked.items():
         section, name = key.split('.', 1)
         sections.setdefault(section, {})[name.replace('.', '_')] = value  # compensation.model.f_n: model_f_n
-    hints = typing.get_type_hints(Parameters)
+    hints = _section_types()
     return Parameters(**{name: hints[name](**kw) for name, kw in sections.items()})
+
+
+@functools.cache
+def _section_types() -> dict[str, Any]:
+    """Each section's dataclass by its name in `Parameters` (resolving the annotations takes longer than a check)."""
+    return typing.get_type_hints(Parameters)
 
 
 def _cross_checks(v: Mapping[str, Any]) -> list[str]:

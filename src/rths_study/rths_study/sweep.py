@@ -4,8 +4,8 @@ Each finished run is appended to ``results.jsonl`` in the sweep's folder as soon
 so an interrupted sweep (Ctrl-C, a lost worker) keeps what is done and a rerun of the same
 sweep computes only the rest. A run that diverges is a result like any other. Each run is
 compared with its own reference run: the same parameters through the ideal transfer system
-without delay and without NPC (docs/MODEL.md §7), computed once per worker batch for the cells
-that share it.
+without delay, NPC or compensator (docs/MODEL.md §7), computed once per worker for the cells that
+share it (cells that differ only in what a reference never reads, as NPC's gains, share it).
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import importlib
 import json
 import math
 import os
+from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -27,6 +28,7 @@ from rths_common.errors import RthsError
 from rths_common.jobs import partial_name
 from rths_common.paramfiles import with_overrides
 from rths_common.params import Parameters
+from rths_engine.fast import FastRun
 from rths_engine.fast_rig import simulate_loop as simulate
 from rths_exp.errors import EquilibriumError
 from rths_study.benchmark import of_runs
@@ -36,6 +38,10 @@ from rths_study.spec import Cell, Plan
 
 REFERENCE = {'transfer.mode': 'ideal', 'transfer.delay': '0', 'npc.enabled': 'false', 'compensation.method': 'none'}
 """What turns a run's parameters into its reference run's."""
+UNREAD_BY_REFERENCE = ('npc.', 'compensation.', 'transfer.f_n', 'transfer.zeta')
+"""What a reference run (ideal transfer, no NPC, no compensator) never reads: cells that differ only there share it."""
+KEPT_REFERENCES = 2
+"""Reference runs a worker keeps for its next batches (a batch's cells share one; a run's rows are some 20 MB)."""
 JOURNAL, MANIFEST = 'results.jsonl', 'sweep.json'
 CODE_PACKAGES = ('rths_common', 'rths_num', 'rths_exp', 'rths_npc', 'rths_comp', 'rths_transfer', 'rths_safety',
                  'rths_stewart', 'rths_engine')
@@ -67,19 +73,38 @@ def reference_of(params: Parameters) -> Parameters:
     return with_overrides(params, **REFERENCE)
 
 
-def _reference_key(params: Parameters) -> str:
-    return hashlib.sha256(json.dumps(reference_of(params).flat(), sort_keys=True).encode()).hexdigest()
+def reference_key(params: Parameters) -> str:
+    """The same for the runs whose reference runs are the same: what the reference reads, hashed."""
+    read = {k: v for k, v in reference_of(params).flat().items()
+            if k in REFERENCE or not k.startswith(UNREAD_BY_REFERENCE)}
+    return hashlib.sha256(json.dumps(read, sort_keys=True).encode()).hexdigest()
+
+
+_references: OrderedDict[str, FastRun] = OrderedDict()
+"""This worker's latest reference runs by `reference_key`."""
+
+
+def _reference(key: str, params: Parameters) -> FastRun:
+    """The reference run of ``params``, computed once for the worker's batches that share it."""
+    if key in _references:
+        _references.move_to_end(key)
+        return _references[key]
+    reference = simulate(reference_of(params))
+    _references[key] = reference
+    while len(_references) > KEPT_REFERENCES:
+        _references.popitem(last=False)
+    return reference
 
 
 def run_task(task: Task) -> list[Row]:
     """Compute a batch of cells (in a worker): each run, its measures and J-criteria against its reference."""
-    references: dict[str, Any] = {}
+    references: dict[str, FastRun] = {}
     rows: list[Row] = []
     for ident, params in task:
-        key = _reference_key(params)
+        key = reference_key(params)
         try:
             if key not in references:
-                references[key] = simulate(reference_of(params))
+                references[key] = _reference(key, params)
             run = simulate(params)
         except (RthsError, EquilibriumError) as err:  # a beam that cannot hang from these couplings: a result too
             rows.append({'id': ident, 'verdict': 'failed', 'reason': str(err)})
@@ -92,7 +117,7 @@ def batches(cells: Iterable[Cell], size: int) -> list[Task]:
     """Cells grouped by their reference run, in batches of at most ``size``."""
     groups: dict[str, Task] = {}
     for cell in cells:
-        groups.setdefault(_reference_key(cell.params), []).append((cell.ident, cell.params))
+        groups.setdefault(reference_key(cell.params), []).append((cell.ident, cell.params))
     return [group[i:i + size] for group in groups.values() for i in range(0, len(group), size)]
 
 
