@@ -46,7 +46,8 @@ JOURNAL, MANIFEST = 'results.jsonl', 'sweep.json'
 CODE_PACKAGES = ('rths_common', 'rths_num', 'rths_exp', 'rths_npc', 'rths_comp', 'rths_transfer', 'rths_safety',
                  'rths_stewart', 'rths_engine')
 """The packages whose code computes a run."""
-Task = list[tuple[str, Parameters]]
+Task = list[tuple[str, Parameters, str]]
+"""A batch of cells: each cell's id, parameters and `reference_key`."""
 Progress = Callable[[int, int], None]
 
 
@@ -98,18 +99,15 @@ def _reference(key: str, params: Parameters) -> FastRun:
 
 def run_task(task: Task) -> list[Row]:
     """Compute a batch of cells (in a worker): each run, its measures and J-criteria against its reference."""
-    references: dict[str, FastRun] = {}
     rows: list[Row] = []
-    for ident, params in task:
-        key = reference_key(params)
+    for ident, params, key in task:
         try:
-            if key not in references:
-                references[key] = _reference(key, params)
+            reference = _reference(key, params)
             run = simulate(params)
         except (RthsError, EquilibriumError) as err:  # a beam that cannot hang from these couplings: a result too
             rows.append({'id': ident, 'verdict': 'failed', 'reason': str(err)})
             continue
-        rows.append({'id': ident, **run_measures(run, references[key]), **of_runs(run, references[key])})
+        rows.append({'id': ident, **run_measures(run, reference), **of_runs(run, reference)})
     return rows
 
 
@@ -117,7 +115,8 @@ def batches(cells: Iterable[Cell], size: int) -> list[Task]:
     """Cells grouped by their reference run, in batches of at most ``size``."""
     groups: dict[str, Task] = {}
     for cell in cells:
-        groups.setdefault(reference_key(cell.params), []).append((cell.ident, cell.params))
+        key = reference_key(cell.params)
+        groups.setdefault(key, []).append((cell.ident, cell.params, key))
     return [group[i:i + size] for group in groups.values() for i in range(0, len(group), size)]
 
 
