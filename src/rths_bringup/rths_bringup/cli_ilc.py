@@ -10,7 +10,6 @@ hold the error per trial, ``ilc.png`` draws it.
 from __future__ import annotations
 
 import csv
-import math
 import sys
 from pathlib import Path
 
@@ -24,12 +23,10 @@ from rths_bringup.progress import console
 from rths_common import jobs
 from rths_common.errors import JobFolderError, ParameterError
 from rths_common.paramfiles import with_overrides
-from rths_common.params import DOFS, Parameters
-from rths_comp.ilc import learned, save_correction
-
-COLUMNS = ('trial', 'peak_dev_y_mm', 'peak_e_track_x_mm', 'peak_e_track_y_mm', 'peak_e_track_phi_mrad',
-           'rms_e_track_x_mm', 'rms_e_track_y_mm', 'rms_e_track_phi_mrad')
-"""The table's columns: the disc's peak y deviation from the reference first (fidelity), the tracking error beside."""
+from rths_common.params import Parameters
+from rths_comp.ilc import save_correction
+from rths_study.ilc_trials import COLUMNS, trial_errors
+from rths_study.ilc_trials import next_correction as learned_correction
 
 
 def trial_names(trials: int) -> list[str]:
@@ -39,25 +36,13 @@ def trial_names(trials: int) -> list[str]:
 
 
 def errors_of(run: RunData, reference: RunData) -> dict[str, float]:
-    """The trial's row of the table: peak |y_N − y_N,ref|, peak and RMS e_track = q_IP − q'_IP per DoF."""
-    e = run.q_ip - run.q_ip_actual
-    n = min(len(run.disc), len(reference.disc))
-    row = {'peak_dev_y_mm': 1e3 * float(np.max(np.abs(run.disc[:n, 1] - reference.disc[:n, 1])))}
-    for i, dof in enumerate(DOFS):
-        unit, scale = ('mrad', 1e3) if dof == 'phi' else ('mm', 1e3)
-        row[f'peak_e_track_{dof}_{unit}'] = scale * float(np.max(np.abs(e[:, i])))
-        row[f'rms_e_track_{dof}_{unit}'] = scale * math.sqrt(float(np.mean(e[:, i] ** 2)))
-    return row
+    """The trial's row of the table (`rths_study.ilc_trials.trial_errors`, which the report's ILC trials use too)."""
+    return trial_errors(run.q_ip, run.q_ip_actual, run.disc[:, 1], reference.disc[:, 1])
 
 
 def next_correction(params: Parameters, run: RunData, last: np.ndarray) -> np.ndarray:
-    """u_{k+1} per DoF from trial k's tracking error (`rths_comp.ilc.learned`), the ILC parameters of the run."""
-    c, t_x = params.compensation, params.run.dt_exchange
-    e = run.q_ip - run.q_ip_actual
-    alpha = min(1.0, 2.0 * math.pi * c.ilc_q_bandwidth * t_x)
-    columns = [learned([float(v) for v in last[:, i]], [float(v) for v in e[:, i]], c.ilc_gain[i],
-                       round(c.ilc_shift[i] / t_x), alpha, c.ilc_bound[i]) for i in range(3)]
-    return np.array(columns, dtype=np.float64).T
+    """u_{k+1} per DoF from trial k's tracking error (`rths_study.ilc_trials.next_correction`)."""
+    return learned_correction(params, run.q_ip - run.q_ip_actual, last)
 
 
 def write_table(out: Path, rows: list[dict[str, float]]) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import textwrap
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +36,7 @@ KEY = 'black with a red x: diverged; hatched grey: its reference run diverged'
 def unit(measure: str) -> str:
     """The unit of a sweep's measure as stored (docs/ANALYSIS.md): SI, ms, J, % or 1."""
     dof = measure.rsplit('_', 1)[-1]
-    if measure.startswith('deviation_'):
+    if measure.startswith(('deviation_', 'peak_track_', 'rms_track_', 'peak_ref_', 'rms_ref_')):
         return 'rad' if dof == 'phi' else 'm'
     if measure.startswith(('delay_ms', 'fei_delay_ms', 'J1_')):
         return 'ms'
@@ -54,7 +55,7 @@ def shown_unit(measure: str) -> tuple[str, float]:
     The reports' one unit per quantity (rths_analysis.report); the sweep's table stays SI.
     """
     stored = unit(measure)
-    if measure.startswith('deviation_'):
+    if stored in ('m', 'rad') and not measure.startswith('fei_phase'):
         return {'m': 'mm', 'rad': 'mrad'}[stored], 1e3
     return stored, 1.0
 
@@ -179,29 +180,69 @@ def distributions(rows: list[Row], path: Path, measures: tuple[str, ...] = DISTR
     return path
 
 
-def compensation_figure(rows: list[Row], methods: tuple[str, ...], path: Path, title: str = '') -> Path:
-    """Per compensation method, with and without NPC: the peak y deviation of each stable run, and how many diverged."""
-    fig, ax = plt.subplots(figsize=(MIN_WIDTH, 4.5), constrained_layout=True)
-    _, scale = shown_unit('deviation_y')
-    for offset, (npc, colour) in enumerate((('true', 'tab:blue'), ('false', 'tab:orange'))):
-        for i, method in enumerate(methods):
-            chosen = [r for r in rows if r['overrides'].get('compensation.method') == method
-                      and r['overrides'].get('npc.enabled') == npc]
-            values = [scale * r['deviation_y'] for r in chosen if r['verdict'] == 'stable'
-                      and isinstance(r['deviation_y'], float) and math.isfinite(r['deviation_y'])]
-            x = i + (offset - 0.5) * 0.35
-            ax.scatter([x] * len(values), values, s=12, color=colour, alpha=0.7,
-                       label=('with NPC' if npc == 'true' else 'without NPC') if i == 0 else None)
-            diverged = len(chosen) - len(values)
-            if diverged:
-                ax.annotate(f'{diverged} diverged', (x, 1.0), xycoords=('data', 'axes fraction'), ha='center',
-                            va='bottom', fontsize=8, color='tab:red')
-    ax.set_yscale('log')
-    ax.set_xticks(range(len(methods)), methods)
-    ax.set_ylabel(label('deviation_y'))
-    ax.grid(True, axis='y', which='both', alpha=0.3)
-    ax.legend(loc='lower left', fontsize=8)
-    ax.set_title(_title(title), fontsize=10, pad=14)
+Series = Sequence[tuple[str, bool, list[Row]]]
+"""Per compensation method and NPC on (True) or off: its runs."""
+COMPENSATION_MEASURES = ('deviation_y', 'peak_track_y')
+
+
+def compensation_figure(nominal: Series, perturbed: Series, path: Path, title: str = '') -> Path:
+    """Per method, NPC on and off: the peak y deviation and tracking error of each stable run, how many diverged."""
+    fig, axes = plt.subplots(1, len(COMPENSATION_MEASURES), figsize=(MAX_WIDTH * 0.8, 4.8), constrained_layout=True)
+    methods = list(dict.fromkeys(method for method, _, _ in perturbed))
+    colours = {True: 'tab:blue', False: 'tab:orange'}
+    for ax, measure in zip(axes, COMPENSATION_MEASURES, strict=True):
+        _, scale = shown_unit(measure)
+        for runs, marker in ((perturbed, 'o'), (nominal, 'D')):
+            for method, npc, rows in runs:
+                values = [scale * r[measure] for r in rows if r['verdict'] == 'stable'
+                          and isinstance(r.get(measure), float) and math.isfinite(r[measure])]
+                x = methods.index(method) + (-0.17 if npc else 0.17)
+                jitter = np.linspace(-0.06, 0.06, len(values)) if marker == 'o' and len(values) > 1 else 0.0
+                ax.scatter(x + jitter, values, s=14 if marker == 'o' else 36, marker=marker, alpha=0.7 if
+                           marker == 'o' else 1.0, color=colours[npc] if marker == 'o' else 'black', zorder=3,
+                           label=(f'{"with" if npc else "without"} NPC' if marker == 'o' else
+                                  ('nominal actuator' if npc else None)) if method == methods[0] else None)
+                lost = len(rows) - len(values)
+                if lost and marker == 'o':
+                    ax.annotate(f'{lost}/{len(rows)}\ndiverged', (x, 1.0), xycoords=('data', 'axes fraction'),
+                                ha='center', va='bottom', fontsize=8, color='tab:red')
+        ax.set_yscale('log')
+        ax.set_xticks(range(len(methods)), methods)
+        ax.set_xlim(-0.6, len(methods) - 0.4)
+        ax.set_ylabel(label(measure))
+        ax.set_title({'deviation_y': "disc's peak y deviation from its reference (fidelity)",
+                      'peak_track_y': 'peak y tracking error q_IP − q\'_IP'}.get(measure, measure), fontsize=9,
+                     pad=26)
+        ax.grid(True, axis='y', which='both', alpha=0.3)
+    axes[0].legend(loc='lower left', fontsize=8)
+    if title:
+        fig.suptitle(_title(title), fontsize=10)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+ILC_SHOWN = (('peak_dev_y_mm', 'peak |y_N − y_N,ref|'), ('peak_e_track_y_mm', 'peak |e_track,y|'),
+             ('rms_e_track_y_mm', 'RMS e_track,y'))
+
+
+def ilc_figure(series: dict[bool, list[dict[str, Any]]], path: Path) -> Path:
+    """ILC's error per trial, with NPC and without (one panel each), log scale; a diverged trial marked red."""
+    fig, axes = plt.subplots(1, 2, figsize=(MIN_WIDTH * 1.2, 4.0), constrained_layout=True, sharey=True)
+    for ax, npc in zip(axes, (True, False), strict=True):
+        rows = series[npc]
+        trials = [int(r['trial']) for r in rows]
+        for key, text in ILC_SHOWN:
+            ax.semilogy(trials, [r[key] for r in rows], marker='o', label=text)
+        for r in rows:
+            if r['diverged']:
+                ax.annotate('diverged', (r['trial'], r['peak_dev_y_mm']), color='tab:red', fontsize=8)
+        ax.set_title(f'ILC {"with" if npc else "without"} NPC', fontsize=10)
+        ax.set_xlabel('trial')
+        ax.set_xticks(trials)
+        ax.grid(True, which='both', alpha=0.3)
+    axes[0].set_ylabel('mm')
+    axes[0].legend(fontsize=8)
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path

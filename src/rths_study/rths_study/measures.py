@@ -16,7 +16,8 @@ from rths_common.params import DOFS
 from rths_engine.fast import FastRun
 
 Row = dict[str, Any]
-MEASURES = tuple(f'{name}_{dof}' for name in ('deviation', 'nrms_track', 'nrms_ref', 'delay_ms', 'npc_energy',
+MEASURES = tuple(f'{name}_{dof}' for name in ('deviation', 'nrms_track', 'nrms_ref', 'peak_track', 'rms_track',
+                                              'peak_ref', 'rms_ref', 'delay_ms', 'npc_energy',
                                               *(f'J{i}' for i in range(1, 10)), 'fei_amplitude', 'fei_phase',
                                               'fei_delay_ms') for dof in DOFS)
 """Every per-DoF number a sweep records of a run (with rths_study.benchmark's), e.g. for a map's colour."""
@@ -26,6 +27,10 @@ def _rms(values: np.ndarray[Any, np.dtype[np.float64]]) -> float:
     return float(np.sqrt(np.mean(np.square(values)))) if len(values) else math.nan
 
 
+def _peak(values: np.ndarray[Any, np.dtype[np.float64]]) -> float:
+    return float(np.max(np.abs(values))) if len(values) else math.nan
+
+
 def _nrms(error: np.ndarray[Any, np.dtype[np.float64]], command: np.ndarray[Any, np.dtype[np.float64]]) -> float:
     """RMS(e) / RMS(c − c_0): normalised by the command's excursion (docs/ANALYSIS.md)."""
     scale = _rms(command - command[0]) if len(command) else math.nan
@@ -33,7 +38,7 @@ def _nrms(error: np.ndarray[Any, np.dtype[np.float64]], command: np.ndarray[Any,
 
 
 def run_measures(run: FastRun, reference: FastRun) -> Row:
-    """Verdict, deviation from the reference, NRMS tracking and reference errors, NPC energy, per DoF.
+    """Verdict, deviation from the reference, tracking and reference errors (NRMS, peak, RMS), NPC energy, per DoF.
 
     The delay comes with the benchmark criteria (rths_study.benchmark.criteria), from the same sums as J1.
     """
@@ -49,12 +54,17 @@ def run_measures(run: FastRun, reference: FastRun) -> Row:
     q_ref, f_d = reference.block('q_ip_x')[:n].T, run.block('f_d_x').T
     for i, dof in enumerate(DOFS):  # rows of FastRun.signals: each DoF's signal contiguous
         out[f'deviation_{dof}'] = float(np.max(np.abs(disc[i] - disc_ref[i]))) if n else math.nan
-        out[f'nrms_track_{dof}'] = _nrms(q_ip[i] - q_act[i], q_ip[i])
-        out[f'nrms_ref_{dof}'] = _nrms(q_ref[i] - q_act[i, :n], q_ref[i])
+        e_track, e_ref = q_ip[i] - q_act[i], q_ref[i] - q_act[i, :n]
+        out[f'nrms_track_{dof}'] = _nrms(e_track, q_ip[i])
+        out[f'nrms_ref_{dof}'] = _nrms(e_ref, q_ref[i])
+        out[f'peak_track_{dof}'] = _peak(e_track)
+        out[f'rms_track_{dof}'] = _rms(e_track)
+        out[f'peak_ref_{dof}'] = _peak(e_ref)
+        out[f'rms_ref_{dof}'] = _rms(e_ref)
         z_ip = backward_rate(q_ip[i], t_x, angle=dof == 'phi')
         out[f'npc_energy_{dof}'] = float(np.sum(f_d[i] * z_ip) * t_x)
     if reference.diverged:  # no reference to compare with: its measures say nothing
-        out.update({k: math.nan for k in out if k.startswith(('deviation_', 'nrms_ref_'))})
+        out.update({k: math.nan for k in out if k.startswith(('deviation_', 'nrms_ref_', 'peak_ref_', 'rms_ref_'))})
     return out
 
 

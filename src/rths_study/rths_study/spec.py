@@ -45,8 +45,10 @@ class Distribution:
     a: float
     b: float
 
-    def sample(self, rng: np.random.Generator, count: int) -> list[float]:
+    def sample(self, rng: np.random.Generator, count: int) -> list[float] | list[int]:
         """``count`` draws, in order."""
+        if self.kind == 'integers':
+            return [int(v) for v in rng.integers(int(self.a), int(self.b), count, endpoint=True)]
         if self.kind == 'normal':
             return [float(v) for v in rng.normal(self.a, self.b, count)]
         return [float(v) for v in rng.uniform(self.a, self.b, count)]
@@ -171,27 +173,33 @@ def _split_list(values: str) -> list[str]:
 
 
 def parse_perturb(text: str, base: Parameters) -> tuple[Distribution | None, list[str]]:
-    """One --perturb KEY=normal(m,s)|uniform(a,b), or the problems with it."""
+    """One --perturb KEY=normal(m,s)|uniform(a,b)|integers(a,b), or the problems with it."""
+    expected = 'normal(mean,sd), uniform(low,high) or integers(low,high)'
     key, sep, value = text.partition('=')
     key, value = key.strip(), value.strip()
     if not sep or not key:
-        return None, [f'--perturb {text!r}: expected KEY=normal(mean,sd) or KEY=uniform(low,high)']
+        return None, [f'--perturb {text!r}: expected KEY={expected}']
     problems = check_key(key, '--perturb', base)
     name, _ = split_key(key)
-    if not problems and SCHEMA[name].kind is not float:
-        problems.append(f'--perturb {key}: a {SCHEMA[name].kind.__name__} parameter cannot be perturbed')
     call = _CALL.match(value)
-    if not call or call.group(1) not in ('normal', 'uniform'):
-        return None, [*problems, f'--perturb {key}={value}: expected normal(mean,sd) or uniform(low,high)']
+    if not call or call.group(1) not in ('normal', 'uniform', 'integers'):
+        return None, [*problems, f'--perturb {key}={value}: expected {expected}']
+    kind = call.group(1)
+    if not problems and SCHEMA[name].kind not in ((int, float) if kind == 'integers' else (float,)):
+        fits = ' (integers(low,high) draws whole numbers)' if SCHEMA[name].kind is int else ''
+        problems.append(f'--perturb {key}: a {SCHEMA[name].kind.__name__} parameter cannot be perturbed by '
+                        f'{kind}{fits}')
     numbers, problem = _numbers(call.group(2), '--perturb', f'{key}={value}', 2)
     if problem:
         return None, [*problems, problem]
     a, b = numbers
-    if call.group(1) == 'normal' and b < 0:
+    if kind == 'normal' and b < 0:
         problems.append(f'--perturb {key}={value}: the standard deviation must not be negative')
-    if call.group(1) == 'uniform' and not a < b:
+    if kind == 'uniform' and not a < b:
         problems.append(f'--perturb {key}={value}: uniform(low,high) needs low < high')
-    return (Distribution(key, call.group(1), a, b) if not problems else None), problems
+    if kind == 'integers' and not (a.is_integer() and b.is_integer() and a <= b):
+        problems.append(f'--perturb {key}={value}: integers(low,high) needs whole numbers, low <= high')
+    return (Distribution(key, kind, a, b) if not problems else None), problems
 
 
 def _apply(base: Parameters, overrides: tuple[tuple[str, str], ...]) -> Parameters:

@@ -17,21 +17,15 @@ from pathlib import Path
 from rths_analysis.report import html_page  # the report style of rths paper
 from rths_common.paramfiles import with_overrides
 from rths_common.params import DOFS, Parameters
+from rths_study import compensation
 from rths_study.errors import SweepIncompleteError, SweepStoreError
-from rths_study.figures import compensation_figure, distributions, label, shown_unit, stability_map
+from rths_study.figures import distributions, label, shown_unit, stability_map
 from rths_study.measures import Row, ended_early
 from rths_study.spec import plan
 from rths_study.sweep import Outcome, Runner
 from rths_study.tune import GAINS, LAGS, PLANTS, Tuning, tune
 
 Say = Callable[[str], None]
-COMPENSATORS = ('none', 'inverse', 'lead', 'ats')
-"""The compensation methods the study compares (docs/MODEL.md §14)."""
-ACTUATORS = ('transfer.f_n=uniform(8,12)', 'transfer.zeta=uniform(0.49,0.91)')
-"""Issue 20's perturbed actuators: f_n ±20 % and ζ ±30 % about the model's 10 Hz / 0.7, every DoF alike (with the
-delays of `ACTUATOR_DELAYS` as a grid: a delay is a whole number of samples, which a draw is not)."""
-ACTUATOR_DELAYS = (0, 25, 50)
-"""Samples of pure delay before the lag: 0, 2.5 and 5 ms at the study's ΔT."""
 
 
 @dataclass(frozen=True)
@@ -53,6 +47,8 @@ class Layout:
     """Cells on each exchange-period map's stability boundary that the scalar engine computes again."""
     quick: bool = False
     """A quick look's grids (--quick), not the report's: the report says so."""
+    ilc_trials: int = compensation.TRIALS
+    """ILC's trials in the tracking compensation section."""
 
 
 FULL = Layout(exchange=(1, 2, 4, 5, 8, 10), gains=(0, 100, 200, 400, 800, 1600, 3200),
@@ -63,7 +59,7 @@ FULL = Layout(exchange=(1, 2, 4, 5, 8, 10), gains=(0, 100, 200, 400, 800, 1600, 
 """The report's grids: exchange periods to 1 ms (and 4 ms on the critical line), delays to 100 ms."""
 QUICK = Layout(exchange=(1, 5), gains=(0, 800), f_n=(5, 10), zeta=(0.5, 0.9), delay=(0, 100), delay_gains=(0, 800),
                critical_exchange=(1, 2, 5), critical_delay=(0, 100), plants=3, tune_gains=(0, 800),
-               tune_lags=(0.05,), cross_checks=2, quick=True)
+               tune_lags=(0.05,), cross_checks=2, quick=True, ilc_trials=3)
 
 
 def _values(values: tuple[float, ...]) -> str:
@@ -235,7 +231,7 @@ def run_study(base: Parameters, out: Path, runner: Runner, layout: Layout = FULL
     tuned = with_overrides(base, **{'npc.g_p': json.dumps(list(tuning.g_p)), 'npc.t_lp': json.dumps(list(tuning.t_lp))})
     lines += _critical_section(s, tuned)
     lines += _tuning_section(s, tuning, tuned)
-    lines += _compensation_section(s)
+    lines += compensation.section(base, out, runner, lay.plants, lay.ilc_trials, seed, say)
     md = out / 'report.md'
     text = '\n'.join(lines) + '\n'
     md.write_text(text, encoding='utf-8')
@@ -294,44 +290,3 @@ def _tuning_section(s: Study, tuning: Tuning, tuned: Parameters) -> list[str]:
              'default and at its tuned gains: median (range) over the stable plants.', '',
              *_mc_table(default_mc.rows, tuned_mc.rows), '',
              '![default gains](figures/montecarlo_default.png)', '', '![tuned gains](figures/montecarlo_tuned.png)', '']
-
-
-def _compensation_section(s: Study) -> list[str]:
-    """Each compensator with and without NPC, on the nominal actuator and on perturbed ones (issue 20)."""
-    methods = f'compensation.method={",".join(COMPENSATORS)}'
-    nominal = s.sweep('compensation_nominal', [methods, 'npc.enabled=true,false'])
-    plants = s.sweep('compensation_plants', [methods, 'npc.enabled=true,false',
-                                             f'transfer.delay={_values(ACTUATOR_DELAYS)}'],
-                     None, list(ACTUATORS), s.layout.plants)
-    compensation_figure(plants.rows, COMPENSATORS, s.figures / 'compensation.png',
-                        title=f'{len(plants.rows) // (2 * len(COMPENSATORS))} perturbed actuators per method: the '
-                              "disc's peak y deviation from its reference")
-    keys = ('deviation_y', 'nrms_track_y', 'nrms_ref_y', 'npc_energy_y', 'J1_x')
-    lines = ['## Tracking compensation', '',
-             'A compensator between q_IP and the actuator (docs/MODEL.md §14; it knows only the nominal 10 Hz / '
-             f'0.7 lag), with NPC and without: on the nominal actuator, then on {s.layout.plants} actuators drawn '
-             f'with seed {s.seed} ({"; ".join(ACTUATORS)}) at each delay of {_values(ACTUATOR_DELAYS)} samples. '
-             'Median (range) over the stable runs; "vs NPC alone" is the median peak y deviation over that of no '
-             'compensator with NPC on the same actuators.', '',
-             '| actuators | method | NPC | stable | vs NPC alone | ' + ' | '.join(label(k) for k in keys) + ' |',
-             '|---|---|---|---|---|' + '---|' * len(keys)]
-    for name, outcome in (('nominal', nominal), ('perturbed', plants)):
-        alone = _median(outcome.rows, 'none', 'true')
-        for method in COMPENSATORS:
-            for npc in ('true', 'false'):
-                rows = [r for r in outcome.rows if r['overrides'].get('compensation.method') == method
-                        and r['overrides'].get('npc.enabled') == npc]
-                stable = sum(r['verdict'] == 'stable' for r in rows)
-                mine = _median(outcome.rows, method, npc)
-                ratio = f'{100 * mine / alone:.1f} %' if mine is not None and alone else '–'
-                lines.append(f'| {name} | {method} | {"on" if npc == "true" else "off"} | {stable}/{len(rows)} | '
-                             f'{ratio} | ' + ' | '.join(spread(rows, k) for k in keys) + ' |')
-    return [*lines, '', '![compensation](figures/compensation.png)', '']
-
-
-def _median(rows: list[Row], method: str, npc: str) -> float | None:
-    """The median peak y deviation of the stable runs of one method with or without NPC (None: none stable)."""
-    values = [r['deviation_y'] for r in rows if r['overrides'].get('compensation.method') == method
-              and r['overrides'].get('npc.enabled') == npc and r['verdict'] == 'stable'
-              and isinstance(r['deviation_y'], float) and math.isfinite(r['deviation_y'])]
-    return statistics.median(values) if values else None

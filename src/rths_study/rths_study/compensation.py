@@ -1,0 +1,253 @@
+"""The "Tracking compensation" section of `rths study` and `rths paper` (issue 20, docs/COMPENSATION.md).
+
+Each method of `compensation.method`, with NPC and without, on the nominal actuator and on a seeded
+Monte Carlo of perturbed ones, on the fast engine; then ILC's trials on the nominal one. `section`
+runs the sweeps (resumed from its folder), writes the figures and the full table (CSV) and returns
+the section's Markdown lines: written once, for both reports.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import statistics
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rths_common.paramfiles import with_overrides
+from rths_common.params import DOFS, Parameters
+from rths_study.errors import SweepIncompleteError, SweepStoreError
+from rths_study.figures import compensation_figure, ilc_figure, label, shown_unit
+from rths_study.ilc_trials import run_trials
+from rths_study.measures import Row
+from rths_study.spec import plan
+from rths_study.sweep import Outcome, Runner
+
+Say = Callable[[str], None]
+COMPENSATORS = ('none', 'inverse', 'lead', 'ats')
+"""The compensation methods compared over actuators (docs/MODEL.md §14); ILC learns over trials, after them."""
+FOLDER = 'compensation'
+"""The section's folder beside the report: its sweeps, ILC's corrections and the full table (table.csv)."""
+F_N_SPREAD, ZETA_SPREAD, DELAY_MAX_S = 0.2, 0.3, 0.005
+"""Issue 20's perturbed actuators: f_n ±20 %, ζ ±30 % about the base's, a pure delay of 0–5 ms (whole samples)."""
+PLANTS, TRIALS = 20, 10
+PER_DOF = ('deviation', 'peak_track', 'rms_track', 'peak_ref', 'rms_ref', 'npc_energy',
+           *(f'J{i}' for i in range(1, 10)))
+"""The full table's measures, per DoF: the disc's peak deviation from its reference first (fidelity)."""
+SHOWN = ('deviation_y', 'peak_track_y', 'rms_track_y', 'peak_ref_y', 'rms_ref_y', 'npc_energy_y')
+"""The report's main table: the y DoF's (the contact's); every DoF and J1–J9 are in table.csv and the J table."""
+
+
+def actuators(base: Parameters) -> tuple[str, ...]:
+    """The --perturb entries of the Monte Carlo: every DoF alike, about the base's y actuator."""
+    f_n, zeta = base.transfer.f_n[1], base.transfer.zeta[1]
+    return (f'transfer.f_n=uniform({f_n * (1 - F_N_SPREAD):.6g},{f_n * (1 + F_N_SPREAD):.6g})',
+            f'transfer.zeta=uniform({zeta * (1 - ZETA_SPREAD):.6g},{zeta * (1 + ZETA_SPREAD):.6g})',
+            f'transfer.delay=integers(0,{round(DELAY_MAX_S / base.run.dt)})')
+
+
+def swept(runner: Runner, base: Parameters, folder: Path, grids: list[str], perturbs: list[str], runs: int,
+          seed: int, say: Say) -> Outcome:
+    """One sweep, resumed if ``folder`` holds it, replaced if it holds another; refused if runs are missing."""
+    p = plan(base, grids, perturbs, seed, runs)
+    say(f'{folder.name}: {len(p.cells)} runs')
+    try:
+        outcome = runner.sweep(p, folder)
+    except SweepStoreError:
+        outcome = runner.sweep(p, folder, overwrite=True)
+    if not outcome.complete:
+        raise SweepIncompleteError(f'{folder.name}: {outcome.missing} runs did not finish; run again to end it',
+                                   outcome.interrupted)
+    return outcome
+
+
+@dataclass(frozen=True)
+class Group:
+    """The runs of one method with NPC or without, on one set of actuators: a row of the tables."""
+
+    actuators: str
+    method: str
+    npc: bool
+    rows: list[Row]
+
+    @property
+    def stable(self) -> list[Row]:
+        """The runs that ran to the end (a diverged or held run has no measure of its whole)."""
+        return [r for r in self.rows if r['verdict'] == 'stable']
+
+    def values(self, key: str) -> list[float]:
+        """The measure over the stable runs (finite values only), as stored (SI)."""
+        return [float(r[key]) for r in self.stable if isinstance(r.get(key), int | float) and math.isfinite(r[key])]
+
+    def median(self, key: str) -> float | None:
+        """The measure's median over the stable runs (None: none)."""
+        values = self.values(key)
+        return statistics.median(values) if values else None
+
+
+def groups(outcome: Outcome, name: str) -> list[Group]:
+    """The sweep's rows by method (in `COMPENSATORS` order), with NPC first."""
+    return [Group(name, method, npc, [r for r in outcome.rows if r['overrides']['compensation.method'] == method
+                                      and r['overrides']['npc.enabled'] == ('true' if npc else 'false')])
+            for method in COMPENSATORS for npc in (True, False)]
+
+
+def cell(group: Group, key: str) -> str:
+    """A table cell in the report's units: the value of one run, or median (range) of several; '–' if none."""
+    _, scale = shown_unit(key)
+    values = [scale * v for v in group.values(key)]
+    if not values:
+        return '–'
+    if len(group.rows) == 1:
+        return f'{values[0]:.4g}'
+    return f'{statistics.median(values):.4g} ({min(values):.3g}–{max(values):.3g})'
+
+
+def _npc(group: Group) -> str:
+    return 'on' if group.npc else 'off'
+
+
+def _versus(group: Group, alone: Group) -> str:
+    """The median peak y deviation over NPC alone's on the same actuators."""
+    mine, theirs = group.median('deviation_y'), alone.median('deviation_y')
+    return f'{100 * mine / theirs:.1f} %' if mine is not None and theirs else '–'
+
+
+def write_table(path: Path, all_groups: Sequence[Group]) -> Path:
+    """The full table: per row, its runs, stable ones, and median, min, max of every measure per DoF (SI)."""
+    keys = [f'{m}_{d}' for m in PER_DOF for d in DOFS]
+    with path.open('w', newline='', encoding='utf-8') as f:
+        writer = csv.writer(f)
+        writer.writerow(['actuators', 'method', 'npc', 'runs', 'stable',
+                         *(f'{k}_{s}' for k in keys for s in ('median', 'min', 'max'))])
+        for g in all_groups:
+            out: list[Any] = [g.actuators, g.method, _npc(g), len(g.rows), len(g.stable)]
+            for key in keys:
+                values = g.values(key)
+                out += [repr(statistics.median(values)), repr(min(values)), repr(max(values))] if values else [''] * 3
+            writer.writerow(out)
+    return path
+
+
+def _span(values: list[float], unit: str) -> str:
+    return f'{min(values):.3g}–{max(values):.3g} {unit}' if min(values) != max(values) else f'{values[0]:.3g} {unit}'
+
+
+def _where(rows: list[Row], dt: float) -> str:
+    """The actuators of these runs in words: 'f_n 8.3–11.9 Hz, ζ 0.52–0.9, delay 0–4.8 ms'."""
+    f_n = [float(r['overrides']['transfer.f_n']) for r in rows]
+    zeta = [float(r['overrides']['transfer.zeta']) for r in rows]
+    delay = [1e3 * dt * int(r['overrides']['transfer.delay']) for r in rows]
+    return f'f_n {_span(f_n, "Hz")}, ζ {_span(zeta, "")}, delay {_span(delay, "ms")}'.replace(' ,', ',')
+
+
+def verdicts(nominal: list[Group], perturbed: list[Group], dt: float) -> list[str]:
+    """Which methods diverge where, and which stays stable everywhere, in words from the runs."""
+    lines = []
+    for nom, per in zip(nominal, perturbed, strict=True):
+        name = f'`{per.method}` {"with" if per.npc else "without"} NPC'
+        lost = [r for r in per.rows if r['verdict'] != 'stable']
+        on_nominal = '' if nom.stable else ' (and on the nominal one)'
+        if not lost:
+            lines.append(f'- {name}: stable on all {len(per.rows)} actuators' +
+                         (', but not on the nominal one' if not nom.stable else '') + '.')
+            continue
+        first = min((r['diverged_at_s'] for r in lost if r.get('diverged_at_s') is not None), default=None)
+        when = f', the first at t = {first:.3g} s' if first is not None else ''
+        kept = [r for r in per.rows if r['verdict'] == 'stable']
+        lines.append(f'- {name}: **{len(lost)} of {len(per.rows)} diverge**{on_nominal}{when}, on {_where(lost, dt)}'
+                     + (f'; stable on {_where(kept, dt)}.' if kept else '.'))
+    robust = [p for p in perturbed if len(p.stable) == len(p.rows) and p.median('deviation_y') is not None]
+    alone = next(p for p in perturbed if p.method == 'none' and p.npc)
+    if robust:
+        best = min(robust, key=lambda p: p.median('deviation_y') or math.inf)
+        lines += ['', f'Stable on every actuator with the smallest median peak y deviation: `{best.method}` '
+                  f'{"with" if best.npc else "without"} NPC, {_versus(best, alone)} of NPC alone\'s.']
+    else:
+        lines += ['', 'No method is stable on every actuator.']
+    return lines
+
+
+def section(base: Parameters, out: Path, runner: Runner, plants: int = PLANTS, trials: int = TRIALS, seed: int = 0,
+            say: Say = print) -> list[str]:
+    """Run the section's sweeps and ILC's trials under ``out``/compensation; its figures in ``out``/figures; its lines.
+
+    ``base``: the run with NPC through the actuator (the npc scenario); NPC is switched on and off.
+    """
+    folder, figures = out / FOLDER, out / 'figures'
+    folder.mkdir(parents=True, exist_ok=True)
+    figures.mkdir(parents=True, exist_ok=True)
+    grid = [f'compensation.method={",".join(COMPENSATORS)}', 'npc.enabled=true,false']
+    perturbs = list(actuators(base))
+    nominal = groups(swept(runner, base, folder / 'nominal', grid, [], 1, seed, say), 'nominal')
+    perturbed = groups(swept(runner, base, folder / 'perturbed', grid, perturbs, plants, seed, say), 'perturbed')
+    write_table(folder / 'table.csv', [*nominal, *perturbed])
+    compensation_figure([(g.method, g.npc, g.rows) for g in nominal], [(g.method, g.npc, g.rows) for g in perturbed],
+                        figures / 'compensation.png',
+                        f'{plants} perturbed actuators per method (dots; the nominal one: a black diamond)')
+    say(f'ILC: {trials} trials with NPC and {trials} without')
+    ilc = {npc: run_trials(with_overrides(base, **{'npc.enabled': 'true' if npc else 'false'}), trials,
+                           folder / f'ilc_npc_{"on" if npc else "off"}', say) for npc in (True, False)}
+    ilc_figure(ilc, figures / 'compensation_ilc.png')
+    lines = ['## Tracking compensation', '',
+             'A compensator between q_IP and the actuator (docs/MODEL.md §14; it knows only the nominal '
+             f'{base.compensation.model_f_n[1]:g} Hz / {base.compensation.model_zeta[1]:g} lag), with NPC and '
+             f'without, on the fast engine from the {base.run.t_stop:g} s npc run: on the nominal actuator '
+             f'({base.transfer.f_n[1]:g} Hz, ζ {base.transfer.zeta[1]:g}), and on {plants} actuators drawn with '
+             f'seed {seed} ({"; ".join(perturbs)}; the delay in samples of {base.run.dt:g} s). Each run against '
+             'its own reference (ideal transfer, no NPC, no compensator). One run\'s value, or median (range) '
+             'over the stable runs; "vs NPC alone": the median peak y deviation over that of no compensator '
+             'with NPC on the same actuators. Every DoF, every measure: '
+             f'[{FOLDER}/table.csv]({FOLDER}/table.csv).', '',
+             '| actuators | method | NPC | stable | ' + ' | '.join(label(k) for k in SHOWN[:1]) + ' | vs NPC alone | '
+             + ' | '.join(label(k) for k in SHOWN[1:]) + ' |', '|---|---|---|---|' + '---|' * (len(SHOWN) + 1)]
+    for name, gs in (('nominal', nominal), ('perturbed', perturbed)):
+        alone = gs[0]  # none, with NPC
+        lines += [f'| {name} | {g.method} | {_npc(g)} | {len(g.stable)}/{len(g.rows)} | {cell(g, SHOWN[0])} | '
+                  f'{_versus(g, alone)} | ' + ' | '.join(cell(g, k) for k in SHOWN[1:]) + ' |' for g in gs]
+    lines += ['', *verdicts(nominal, perturbed, base.run.dt), '',
+              '![compensation](figures/compensation.png)', '',
+              *criteria_lines([*nominal, *perturbed])]
+    return [*lines, '', *ilc_lines(ilc, trials), '', '![ILC](figures/compensation_ilc.png)', '']
+
+
+def criteria_lines(all_groups: Sequence[Group]) -> list[str]:
+    """J1–J9 of the y DoF per row, as the main table (the other DoF's in table.csv)."""
+    keys = [f'J{i}_y' for i in range(1, 10)]
+    return ['### Benchmark criteria, y', '',
+            'J1–J9 of the y DoF (docs/ANALYSIS.md, "Benchmark criteria"), as the table above.', '',
+            '| actuators | method | NPC | ' + ' | '.join(label(k) for k in keys) + ' |', '|---|---|---|' + '---|' * 9,
+            *(f'| {g.actuators} | {g.method} | {_npc(g)} | ' + ' | '.join(cell(g, k) for k in keys) + ' |'
+              for g in all_groups)]
+
+
+def ilc_lines(ilc: dict[bool, list[dict[str, Any]]], trials: int) -> list[str]:
+    """ILC's table, trial by trial, with NPC and without, and the last trial over the first in words."""
+    keys = ('peak_dev_y_mm', 'peak_e_track_y_mm', 'rms_e_track_y_mm')
+    head = ['peak y deviation (mm)', 'peak e_track,y (mm)', 'RMS e_track,y (mm)']
+    lines = ['### ILC, error per trial', '',
+             f'`compensation.method=ilc` on the nominal actuator, {trials} trials as `rths ilc` runs them (the '
+             'correction learned from the trial before, docs/MODEL.md §14), on the fast engine.', '',
+             '| trial | ' + ' | '.join(f'NPC on: {h}' for h in head) + ' | ' + ' | '.join(f'NPC off: {h}' for h in head)
+             + ' |', '|---|' + '---|' * 6]
+    for k in range(1, trials + 1):
+        cells = []
+        for npc in (True, False):
+            row = next((r for r in ilc[npc] if r['trial'] == k), None)
+            cells += ['–'] * 3 if row is None else [f'{row[key]:.4g}' + (' (diverged)' if row['diverged'] else '')
+                                                    for key in keys]
+        lines.append(f'| {k} | ' + ' | '.join(cells) + ' |')
+    lines.append('')
+    for npc in (True, False):
+        rows, said = ilc[npc], 'With NPC' if npc else 'Without NPC'
+        if rows[-1]['diverged']:
+            lines.append(f'{said}: **trial {rows[-1]["trial"]} diverged**; the series stopped there.')
+            continue
+        first, last = rows[0], rows[-1]
+        track = 100 * last['peak_e_track_y_mm'] / first['peak_e_track_y_mm']
+        fidelity = 100 * last['peak_dev_y_mm'] / first['peak_dev_y_mm']
+        lines.append(f'{said}: the peak y tracking error of trial {last["trial"]} is {track:.1f} % of the first\'s, '
+                     f'its peak y deviation {fidelity:.1f} %.')
+    return lines

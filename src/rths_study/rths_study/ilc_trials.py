@@ -1,0 +1,84 @@
+"""ILC's trials in process on the fast engine, and the per-trial errors `rths ilc` tabulates (docs/MODEL.md §14).
+
+`rths ilc` runs each trial into a run folder with its bag; the report's section runs the same
+trials on the fast engine: the same correction from the same error (`next_correction`, with
+`rths_comp.ilc.learned`) and the same row per trial (`trial_errors`), written once here for both.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from rths_common.paramfiles import with_overrides
+from rths_common.params import DOFS, Parameters
+from rths_comp.ilc import learned, save_correction
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+Array = np.ndarray[Any, np.dtype[np.float64]]
+COLUMNS = ('trial', 'peak_dev_y_mm', 'peak_e_track_x_mm', 'peak_e_track_y_mm', 'peak_e_track_phi_mrad',
+           'rms_e_track_x_mm', 'rms_e_track_y_mm', 'rms_e_track_phi_mrad')
+"""A trial's row: the disc's peak y deviation from the reference first (fidelity), the tracking error beside."""
+REFERENCE = {'transfer.mode': 'ideal', 'npc.enabled': 'false', 'compensation.method': 'none'}
+"""The series' reference run, as `rths ilc`'s: the ideal transfer system without NPC (fidelity is measured to it)."""
+
+
+def trial_errors(q_ip: Array, q_ip_actual: Array, disc_y: Array, disc_y_reference: Array) -> dict[str, float]:
+    """A trial's row (`COLUMNS` but the trial): peak |y_N − y_N,ref|, peak and RMS e_track = q_IP − q'_IP per DoF.
+
+    ``q_ip`` and ``q_ip_actual`` are (exchanges, 3); the deviation over the samples both runs have.
+    """
+    e = q_ip - q_ip_actual
+    n = min(len(disc_y), len(disc_y_reference))
+    row = {'peak_dev_y_mm': 1e3 * float(np.max(np.abs(disc_y[:n] - disc_y_reference[:n])))}
+    for i, dof in enumerate(DOFS):
+        unit, scale = ('mrad', 1e3) if dof == 'phi' else ('mm', 1e3)
+        row[f'peak_e_track_{dof}_{unit}'] = scale * float(np.max(np.abs(e[:, i])))
+        row[f'rms_e_track_{dof}_{unit}'] = scale * math.sqrt(float(np.mean(e[:, i] ** 2)))
+    return row
+
+
+def next_correction(params: Parameters, e: Array, last: Array) -> Array:
+    """u_{k+1} per DoF from trial k's tracking error e = q_IP − q'_IP (exchanges, 3), the run's ILC parameters."""
+    c, t_x = params.compensation, params.run.dt_exchange
+    alpha = min(1.0, 2.0 * math.pi * c.ilc_q_bandwidth * t_x)
+    columns = [learned([float(v) for v in last[:, i]], [float(v) for v in e[:, i]], c.ilc_gain[i],
+                       round(c.ilc_shift[i] / t_x), alpha, c.ilc_bound[i]) for i in range(3)]
+    return np.array(columns, dtype=np.float64).T
+
+
+def run_trials(params: Parameters, trials: int, folder: Path,
+               say: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
+    """``trials`` trials of ``compensation.method=ilc`` on the fast engine, each learning from the one before.
+
+    The corrections go to ``folder`` (trial_NN.npy, which the next trial reads, as `rths ilc`'s);
+    one row per trial (`COLUMNS`, and ``diverged``); a trial that diverges ends the series.
+    """
+    from rths_engine.fast_rig import simulate_loop  # noqa: PLC0415 - numba loads slowly
+
+    params = with_overrides(params, **{'compensation.method': 'ilc', 'compensation.ilc.correction': "''"})
+    reference = simulate_loop(with_overrides(params, **REFERENCE))
+    folder.mkdir(parents=True, exist_ok=True)
+    width = max(2, len(str(trials)))
+    correction: Array = np.zeros((params.run.exchanges, 3))
+    rows: list[dict[str, Any]] = []
+    for k in range(1, trials + 1):
+        run = simulate_loop(params)
+        q_ip, q_act = run.block('q_ip_x'), run.block('q_ip_actual_x')
+        rows.append({'trial': k, **trial_errors(q_ip, q_act, run.column('y_num'), reference.column('y_num')),
+                     'diverged': run.diverged})
+        if say:
+            say(f'  ILC trial {k}: peak y deviation {rows[-1]["peak_dev_y_mm"]:.4g} mm, peak e_track,y '
+                f'{rows[-1]["peak_e_track_y_mm"]:.4g} mm' + (' (diverged)' if run.diverged else ''))
+        if run.diverged or k == trials:
+            break
+        correction = next_correction(params, q_ip - q_act, correction)
+        path = folder / f'trial_{k + 1:0{width}d}.npy'
+        save_correction(path, correction)
+        params = with_overrides(params, **{'compensation.ilc.correction': repr(str(path.resolve()))})
+    return rows
