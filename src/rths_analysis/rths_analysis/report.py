@@ -2,7 +2,8 @@
 
 Its sections: the conditions (`rths_analysis.report_conditions`), the runs and their measures
 and the findings (`rths_analysis.report_tables`), real-time runs (`rths_analysis.realtime_report`),
-the study on the Stewart platform (`rths_analysis.report_platform`).
+the study on the Stewart platform (`rths_analysis.report_platform`), tracking compensation
+(`rths_study.compensation`, its lines given).
 """
 
 from __future__ import annotations
@@ -33,11 +34,12 @@ def write_report(out: Path, summaries: dict[str, dict[str, Any]], results: Seque
                  findings: Sequence[Finding] | None, why_not: str | None, figures: Sequence[Path],
                  params: Mapping[str, Parameters | None], differences: Mapping[str, list[str]],
                  captions: Mapping[str, str] | None = None, made: Mapping[str, str] | None = None,
-                 platform: PlatformSection | None = None, plant_notes: Mapping[str, str] | None = None
-                 ) -> tuple[Path, Path]:
+                 platform: PlatformSection | None = None, plant_notes: Mapping[str, str] | None = None,
+                 compensation: Sequence[str] = ()) -> tuple[Path, Path]:
     """report.md (figures linked) and report.html (self-contained: figures embedded), with the platform's section.
 
     ``plant_notes``: per run compared anyway with a reference of another plant, the words saying so.
+    ``compensation``: the tracking compensation section's lines (`rths_study.compensation.section`).
     """
     made = made or provenance()
     lines = ['# Virtual RTHS of a planar foot prosthesis: reproduction of the study', '',
@@ -63,7 +65,7 @@ def write_report(out: Path, summaries: dict[str, dict[str, Any]], results: Seque
             lines += [f'*{caption}*', '']
     if platform is not None:
         lines += platform_markdown(platform, out)
-    lines += ['## Measures', '', *metrics_markdown(results)]
+    lines += [*compensation, '## Measures', '', *metrics_markdown(results)]
     text = '\n'.join(lines)
     md_path, html_path = out / 'report.md', out / 'report.html'
     md_path.write_text(text, encoding='utf-8')

@@ -45,6 +45,8 @@ STUDY_SCENARIOS = ('reference', 'no_npc', 'npc', 'high_damping', 'high_damping_r
 
 PAPER_ENTRIES = frozenset({'figures', 'report.md', 'report.html'})
 """What `rths paper` writes beside its run folders."""
+COMPENSATION = 'compensation'
+"""The tracking compensation section's folder (`rths_study.compensation.FOLDER`): its sweeps, ILC's corrections."""
 
 
 def _foreign_paper_entries(out: Path, names: Sequence[str]) -> list[str]:
@@ -60,6 +62,8 @@ def _foreign_paper_entries(out: Path, names: Sequence[str]) -> list[str]:
         marked = jobs.Job.of(entry) if entry.is_dir() else None
         ours = (marked is not None and marked.kind.name == 'run') or entry.name in (*names, *STUDY_SCENARIOS)
         if entry.is_dir() and ours and not foreign_entries(entry):
+            continue
+        if entry.is_dir() and entry.name == COMPENSATION:  # the tracking compensation section's sweeps
             continue
         if entry.is_dir() and entry.name == platform_study.FOLDER:
             foreign += _foreign_platform_entries(entry)
@@ -98,9 +102,13 @@ def _foreign_platform_entries(folder: Path) -> list[str]:
 @click.option('--platform/--no-platform', default=True, show_default=True,
               help='also run no_npc, npc and high_damping on the Stewart platform\'s joint-space twin, lag and '
                    'cascade servos (in process, supervisor off; one more no_npc run with it on), into platform/')
+@click.option('--compensation/--no-compensation', default=True, show_default=True,
+              help='also judge the tracking compensators (inverse, lead, ats, with NPC and without, on the nominal '
+                   'and 20 perturbed actuators; ILC over 10 trials) on the fast engine, into compensation/')
 @other_plant_option
 def paper(out: Path, names: str, storage: str, compression: str | None, engine: str, overrides: tuple[str, ...],
-          config_dir: Path | None, overwrite: bool, fmt: str, platform: bool, other_plant: bool) -> None:
+          config_dir: Path | None, overwrite: bool, fmt: str, platform: bool, compensation: bool,
+          other_plant: bool) -> None:
     """Reproduce the study: run its scenarios, analyse and plot them, and write report.md and report.html.
 
     With --platform (the default) the runs through the actuator also run on the Stewart platform's twin.
@@ -113,6 +121,8 @@ def paper(out: Path, names: str, storage: str, compression: str | None, engine: 
     platform_resolved = {run.label: resolve_parameters(run.scenario, (), tuple(platform_overrides[run.label]),
                                                        config_dir) for run in on_platform}
     plants = _plant_notes(resolved, platform_resolved, on_platform, other_plant)  # before anything is written
+    compensated = (resolve_parameters('npc', (), own_overrides('npc', overrides), config_dir)[0] if compensation
+                   else None)  # the section's base: the npc run, refused before anything runs
     try:  # one reproduction per folder: --overwrite replaces the whole of an earlier one, nothing else
         foreign = lambda f: _foreign_paper_entries(f, chosen)  # noqa: E731
         jobs.check(out, 'paper', 'rths paper', overwrite, foreign)
@@ -126,7 +136,8 @@ def paper(out: Path, names: str, storage: str, compression: str | None, engine: 
     with job.stopping():
         summaries = _run_study(job, resolved, own, engine, storage)
         platform_summaries = _run_platform(job, on_platform, platform_resolved, platform_overrides, storage)
-        status = _report(Paper(out, chosen, resolved, summaries, engine, fmt, plants), on_platform,
+        section = _compensation(job, compensated) if compensated is not None else []
+        status = _report(Paper(out, chosen, resolved, summaries, engine, fmt, plants, section), on_platform,
                          platform_summaries, platform_resolved)
         job.finish()
     sys.exit(status)
@@ -199,6 +210,23 @@ def _run_platform(job: jobs.Job, on_platform: Sequence[platform_study.PlatformRu
     return {label: summary.__dict__ for label, summary in done.items()}
 
 
+def _compensation(job: jobs.Job, base: Parameters) -> list[str]:
+    """The tracking compensation section: the npc run's compensators over actuators, on 2 local processes."""
+    from rths_study.compensation import section  # noqa: PLC0415 - numba and matplotlib load slowly
+    from rths_study.errors import SweepIncompleteError  # noqa: PLC0415
+    from rths_study.sweep import Runner  # noqa: PLC0415
+
+    console.print('[bold]tracking compensation[/] (fast engine, 2 processes)')
+    say = lambda text: console.print(f'  {text}', markup=False, highlight=False)  # noqa: E731
+    try:
+        with Runner(jobs=2) as runner:
+            return section(base, job.folder, runner, say=say)
+    except KeyboardInterrupt:
+        _stop(job, 'stopped by SIGINT in the tracking compensation section', 130)
+    except SweepIncompleteError as err:
+        _stop(job, f'the tracking compensation section: {err}', 130 if err.interrupted else 1)
+
+
 @dataclass
 class Paper:
     """A reproduction's runs as the analysis takes them."""
@@ -211,6 +239,8 @@ class Paper:
     fmt: str
     plants: dict[str, str]
     """Per run compared anyway with a reference of another plant, the words saying so."""
+    compensation: list[str]
+    """The tracking compensation section's lines (empty with --no-compensation)."""
 
 
 def _report(paper: Paper, on_platform: Sequence[platform_study.PlatformRun],
@@ -243,7 +273,8 @@ def _report(paper: Paper, on_platform: Sequence[platform_study.PlatformRun],
     section = _platform_section(out, paper.fmt, on_platform, platform_summaries, platform_resolved, runs, results,
                                 findings, why_not, paper) if on_platform else None
     md, html = write_report(out, summaries, results, findings, why_not, figures, params_of, differences,
-                            CAPTIONS, provenance(), platform=section, plant_notes=paper.plants)
+                            CAPTIONS, provenance(), platform=section, plant_notes=paper.plants,
+                            compensation=paper.compensation)
     for finding in findings or []:
         style = {True: 'green', False: 'red'}.get(finding.holds, 'yellow')  # type: ignore[arg-type]
         judged = f' ({finding.judged})' if finding.judged else ''

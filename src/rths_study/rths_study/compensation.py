@@ -181,15 +181,20 @@ def section(base: Parameters, out: Path, runner: Runner, plants: int = PLANTS, t
     figures.mkdir(parents=True, exist_ok=True)
     grid = [f'compensation.method={",".join(COMPENSATORS)}', 'npc.enabled=true,false']
     perturbs = list(actuators(base))
+    say(f'ILC: {trials} trials with NPC and {trials} without, beside the sweeps')
+    series = {npc: runner.submit(run_trials, with_overrides(base, **{'npc.enabled': 'true' if npc else 'false'}),
+                                 trials, folder / f'ilc_npc_{"on" if npc else "off"}') for npc in (True, False)}
     nominal = groups(swept(runner, base, folder / 'nominal', grid, [], 1, seed, say), 'nominal')
     perturbed = groups(swept(runner, base, folder / 'perturbed', grid, perturbs, plants, seed, say), 'perturbed')
     write_table(folder / 'table.csv', [*nominal, *perturbed])
     compensation_figure([(g.method, g.npc, g.rows) for g in nominal], [(g.method, g.npc, g.rows) for g in perturbed],
                         figures / 'compensation.png',
                         f'{plants} perturbed actuators per method (dots; the nominal one: a black diamond)')
-    say(f'ILC: {trials} trials with NPC and {trials} without')
-    ilc = {npc: run_trials(with_overrides(base, **{'npc.enabled': 'true' if npc else 'false'}), trials,
-                           folder / f'ilc_npc_{"on" if npc else "off"}', say) for npc in (True, False)}
+    ilc: dict[bool, list[dict[str, Any]]] = {npc: future.result() for npc, future in series.items()}
+    for npc, rows in ilc.items():
+        say(f'ILC {"with" if npc else "without"} NPC: peak e_track,y {rows[0]["peak_e_track_y_mm"]:.4g} mm in trial '
+            f'1, {rows[-1]["peak_e_track_y_mm"]:.4g} mm in trial {rows[-1]["trial"]}'
+            + (' (diverged)' if rows[-1]['diverged'] else ''))
     ilc_figure(ilc, figures / 'compensation_ilc.png')
     lines = ['## Tracking compensation', '',
              'A compensator between q_IP and the actuator (docs/MODEL.md §14; it knows only the nominal '
@@ -243,11 +248,11 @@ def ilc_lines(ilc: dict[bool, list[dict[str, Any]]], trials: int) -> list[str]:
     for npc in (True, False):
         rows, said = ilc[npc], 'With NPC' if npc else 'Without NPC'
         if rows[-1]['diverged']:
-            lines.append(f'{said}: **trial {rows[-1]["trial"]} diverged**; the series stopped there.')
+            lines.append(f'- {said}: **trial {rows[-1]["trial"]} diverged**; the series stopped there.')
             continue
         first, last = rows[0], rows[-1]
         track = 100 * last['peak_e_track_y_mm'] / first['peak_e_track_y_mm']
         fidelity = 100 * last['peak_dev_y_mm'] / first['peak_dev_y_mm']
-        lines.append(f'{said}: the peak y tracking error of trial {last["trial"]} is {track:.1f} % of the first\'s, '
+        lines.append(f'- {said}: the peak y tracking error of trial {last["trial"]} is {track:.1f} % of the first\'s, '
                      f'its peak y deviation {fidelity:.1f} %.')
     return lines

@@ -242,14 +242,30 @@ class Runner:
             self._client.close()
             self._client = None
 
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Any:  # noqa: ANN401 - a Future of either kind
+        """Run ``fn(*args)`` on a worker beside the sweeps (a local or a Dask future: ``.result()`` waits for it)."""
+        if self.cluster:
+            return self._dask_client().submit(fn, *args, pure=False)
+        return self._local_pool().submit(fn, *args)
+
+    def _local_pool(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.jobs)
+        return self._pool
+
+    def _dask_client(self) -> Any:  # noqa: ANN401 - distributed.Client, loaded only for a cluster
+        from distributed import Client  # noqa: PLC0415 - only a cluster run needs it
+
+        if self._client is None:
+            self._client = Client(self.cluster, timeout=30)  # type: ignore[no-untyped-call]
+        return self._client
+
     def stream(self, tasks: list[Task]) -> Stream:
         """Submit every batch; yield each as it finishes."""
         return self._dask(tasks) if self.cluster else self._local(tasks)
 
     def _local(self, tasks: list[Task]) -> Stream:
-        if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.jobs)
-        pool = self._pool
+        pool = self._local_pool()
         pending: dict[Future[list[Row]], int] = {pool.submit(run_task, t): len(t) for t in tasks}
         try:
             while pending:
@@ -265,11 +281,9 @@ class Runner:
                 future.cancel()
 
     def _dask(self, tasks: list[Task]) -> Stream:
-        from distributed import Client, as_completed  # noqa: PLC0415 - only a cluster run needs it
+        from distributed import as_completed  # noqa: PLC0415 - only a cluster run needs it
 
-        if self._client is None:
-            self._client = Client(self.cluster, timeout=30)  # type: ignore[no-untyped-call]
-        client = self._client
+        client = self._dask_client()
         futures = [client.submit(run_task, t, pure=False) for t in tasks]
         sizes = {f.key: len(t) for f, t in zip(futures, tasks, strict=True)}
         try:
