@@ -8,9 +8,11 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from rths_common.paramfiles import load
-from tests.support import ROOT
+from rths_study.ilc_trials import run_trials
+from tests.support import ROOT, scenario
 
 
 def rths(*args: str) -> subprocess.CompletedProcess[str]:
@@ -42,6 +44,13 @@ def test_ilc_runs_its_trials_as_run_folders_and_learns_from_each(tmp_path):
     assert peaks[2] < 0.5 * peaks[0] and rms[2] < 0.5 * rms[0]  # high_damping repeats itself: it learns
     assert list(rows[0])[:2] == ['trial', 'peak_dev_y_mm']  # fidelity leads the table
     assert (out / 'ilc.png').stat().st_size > 0 and '% of the first' in (out / 'ilc.md').read_text()
+    # the report's ILC (rths_study.ilc_trials, the fast engine, no bags) computes the same trials
+    fast = run_trials(scenario('high_damping', 'run.t_stop=0.5', 'compensation.method=ilc'), 3, tmp_path / 'fast')
+    for row, mine in zip(rows, fast, strict=True):
+        assert not mine['diverged']
+        for key, value in row.items():
+            # the same arithmetic; φ read back from the bag's pose differs in the last digits
+            assert float(value) == pytest.approx(mine[key], rel=1e-12), (row['trial'], key)
     again = rths('ilc', '-s', 'high_damping', '--trials', '1', '-o', str(out), '--set', 'run.t_stop=0.5')
     assert again.returncode == 2 and 'overwrite' in again.stderr + again.stdout
 

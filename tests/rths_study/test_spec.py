@@ -46,6 +46,15 @@ def test_monte_carlo_draws_are_seeded():
     assert all(cell.params.transfer.f_n[0] == cell.params.transfer.f_n[2] for cell in a.cells)
 
 
+def test_an_integer_parameter_draws_whole_numbers_inclusive():
+    draws = plan(scenario('npc'), [], ['transfer.delay=integers(0,2)'], seed=1, runs=40).cells
+    values = [cell.params.transfer.delay for cell in draws]
+    assert {v[0] for v in values} == {0, 1, 2} and all(v[0] == v[1] == v[2] for v in values)
+    assert [dict(cell.overrides)['transfer.delay'] for cell in draws[:3]] == [str(v[0]) for v in values[:3]]
+    again = plan(scenario('npc'), [], ['transfer.delay=integers(0,2)'], seed=1, runs=40).cells
+    assert [cell.params.transfer.delay for cell in again] == values
+
+
 def test_unknown_key_is_refused_with_the_schemas_suggestion():
     message = refusal(['npc.gp=100,200'], [])
     assert 'npc.gp: unknown parameter' in message and 'npc.g_p' in message
@@ -66,7 +75,10 @@ def test_value_outside_its_rule_is_refused_naming_it():
     ('transfer.f_n=normal(10)', 'expected 2 numbers'),
     ('transfer.f_n=normal(10,-1)', 'standard deviation'),
     ('transfer.f_n=uniform(3,2)', 'low < high'),
-    ('transfer.f_n=gauss(10,1)', 'expected normal(mean,sd) or uniform(low,high)'),
+    ('transfer.f_n=gauss(10,1)', 'expected normal(mean,sd), uniform(low,high) or integers(low,high)'),
+    ('transfer.delay=uniform(0,50)', 'a int parameter cannot be perturbed by uniform (integers(low,high) draws'),
+    ('transfer.delay=integers(0,2.5)', 'integers(low,high) needs whole numbers, low <= high'),
+    ('transfer.delay=integers(5,1)', 'integers(low,high) needs whole numbers, low <= high'),
     ('transfer.f_n=normal(a,b)', 'not numbers'),
     ('transfer.mode=normal(1,2)', 'cannot be perturbed'),
 ])

@@ -48,7 +48,7 @@ def test_study_report_has_the_maps_the_critical_lines_the_tuning_and_the_monte_c
                     '## Tracking compensation'):
         assert section in report
     figures = ('exchange_gp_x', 'exchange_gp_y', 'exchange_gp_phi', 'fn_zeta_npc_true', 'fn_zeta_npc_false',
-               'delay_gp', 'montecarlo_default', 'montecarlo_tuned', 'compensation')
+               'delay_gp', 'montecarlo_default', 'montecarlo_tuned', 'compensation', 'compensation_ilc')
     for figure in figures:
         assert f'figures/{figure}.png' in report and (out / 'figures' / f'{figure}.png').stat().st_size > 1000
     assert '> **A quick look** (`rths study --quick`): grids of two values per parameter and 3 plants' in report
@@ -73,8 +73,10 @@ def test_study_report_has_the_maps_the_critical_lines_the_tuning_and_the_monte_c
     assert all(math.isfinite(v) for v in tuning['g_p'])
     assert 'data:image/png;base64' in (out / 'report.html').read_text()
     compensated = [line for line in report.splitlines() if line.startswith(('| nominal |', '| perturbed |'))]
-    assert len(compensated) == 16  # four methods, with NPC and without, nominal and perturbed
+    assert len(compensated) == 32  # four methods, with NPC and without, nominal and perturbed; and their J1–J9
     assert all(' 1/1 |' in line for line in compensated[:8])  # 0.2 s: every run stable
+    assert all(' 3/3 |' in line for line in compensated[8:16])  # the quick look's 3 actuators
+    assert '### ILC, error per trial' in report and (out / 'compensation' / 'table.csv').is_file()
     journals = {p: p.stat().st_size for p in out.rglob('results.jsonl')}
     assert len(journals) >= 15
     again = CliRunner().invoke(study, args)  # a rerun resumes: no journal gets a line more
