@@ -44,14 +44,15 @@ def measures(run, reference) -> dict[str, float]:
             'npc_energy': float(np.sum(run.column('f_d_y') * rate) * t_x)}
 
 
-def shown(values: list[float], scale: float, single: bool) -> str:
-    """A cell as the section writes it: a run's value, or median (range)."""
+def shown(values: list[float], scale: float, single: bool, spread: bool = False) -> str:
+    """A cell as the section writes it: a run's value, or the median (with the range, if ``spread``)."""
     values = [scale * v for v in values]
     if not values:
         return '–'
     if single:
         return f'{values[0]:.4g}'
-    return f'{statistics.median(values):.4g} ({min(values):.3g}–{max(values):.3g})'
+    median = f'{statistics.median(values):.4g}'
+    return f'{median} ({min(values):.3g}–{max(values):.3g})' if spread else median
 
 
 def close(cell: str, expected: str) -> None:
@@ -80,7 +81,9 @@ def test_the_tables_are_the_runs_cell_by_cell(report):
     base = scenario('npc')
     page = read_page(out / 'report.html')
     main = page.table('Tracking compensation')
-    assert main[0][:6] == ['actuators', 'method', 'NPC', 'stable', 'deviation_y (mm)', 'vs NPC alone']
+    assert main[0] == ['actuators', 'method', 'NPC', 'stable', 'peak y deviation (mm)', 'vs NPC alone',
+                       'peak e_track,y (mm)', 'RMS e_track,y (mm)', 'peak e_ref,y (mm)', 'RMS e_ref,y (mm)',
+                       'E_NPC,y (J)']
     cells = plan(base, [f'compensation.method={",".join(COMPENSATORS)}', 'npc.enabled=true,false'],
                  list(actuators(base)), 0, PLANTS).cells
     assert len({c.params.transfer.f_n for c in cells}) == PLANTS  # the same actuators for every method
@@ -108,7 +111,7 @@ def test_the_tables_are_the_runs_cell_by_cell(report):
                 got = [measures(r, ref) for r, ref in stable]
                 for column, key in zip((4, *range(6, 11)), SHOWN, strict=True):
                     scale = 1.0 if key == 'npc_energy' else 1e3
-                    close(row[column], shown([g[key] for g in got], scale, len(runs) == 1))
+                    close(row[column], shown([g[key] for g in got], scale, len(runs) == 1, key == 'deviation'))
                 crit = [of_runs(r, ref) for r, ref in stable]
                 for i, cell in enumerate(j_row[3:], start=1):
                     close(cell, shown([c[f'J{i}_y'] for c in crit], 1.0, len(runs) == 1))

@@ -36,8 +36,10 @@ PLANTS, TRIALS = 20, 10
 PER_DOF = ('deviation', 'peak_track', 'rms_track', 'peak_ref', 'rms_ref', 'npc_energy',
            *(f'J{i}' for i in range(1, 10)))
 """The full table's measures, per DoF: the disc's peak deviation from its reference first (fidelity)."""
-SHOWN = ('deviation_y', 'peak_track_y', 'rms_track_y', 'peak_ref_y', 'rms_ref_y', 'npc_energy_y')
-"""The report's main table: the y DoF's (the contact's); every DoF and J1–J9 are in table.csv and the J table."""
+SHOWN = {'deviation_y': 'peak y deviation (mm)', 'peak_track_y': 'peak e_track,y (mm)',
+         'rms_track_y': 'RMS e_track,y (mm)', 'peak_ref_y': 'peak e_ref,y (mm)', 'rms_ref_y': 'RMS e_ref,y (mm)',
+         'npc_energy_y': 'E_NPC,y (J)'}
+"""The report's main table and its headers: the y DoF's (the contact's); every DoF, every range in table.csv."""
 
 
 def actuators(base: Parameters) -> tuple[str, ...]:
@@ -94,15 +96,19 @@ def groups(outcome: Outcome, name: str) -> list[Group]:
             for method in COMPENSATORS for npc in (True, False)]
 
 
-def cell(group: Group, key: str) -> str:
-    """A table cell in the report's units: the value of one run, or median (range) of several; '–' if none."""
+def cell(group: Group, key: str, spread: bool = False) -> str:
+    """A table cell in the report's units: one run's value, or the median of several ('–' if none ran to the end).
+
+    With ``spread`` the median's range beside it.
+    """
     _, scale = shown_unit(key)
     values = [scale * v for v in group.values(key)]
     if not values:
         return '–'
     if len(group.rows) == 1:
         return f'{values[0]:.4g}'
-    return f'{statistics.median(values):.4g} ({min(values):.3g}–{max(values):.3g})'
+    median = f'{statistics.median(values):.4g}'
+    return f'{median} ({min(values):.3g}–{max(values):.3g})' if spread else median
 
 
 def _npc(group: Group) -> str:
@@ -202,16 +208,18 @@ def section(base: Parameters, out: Path, runner: Runner, plants: int = PLANTS, t
              f'without, on the fast engine from the {base.run.t_stop:g} s npc run: on the nominal actuator '
              f'({base.transfer.f_n[1]:g} Hz, ζ {base.transfer.zeta[1]:g}), and on {plants} actuators drawn with '
              f'seed {seed} ({"; ".join(perturbs)}; the delay in samples of {base.run.dt:g} s). Each run against '
-             'its own reference (ideal transfer, no NPC, no compensator). One run\'s value, or median (range) '
-             'over the stable runs; "vs NPC alone": the median peak y deviation over that of no compensator '
-             'with NPC on the same actuators. Every DoF, every measure: '
+             'its own reference (ideal transfer, no NPC, no compensator). One run\'s value, or the median over '
+             'the stable runs (the peak y deviation\'s range beside it); "vs NPC alone": the median peak y '
+             'deviation over that of no compensator with NPC on the same actuators; E_NPC: the energy NPC adds. '
+             'Every DoF, every range, every measure: '
              f'[{FOLDER}/table.csv]({FOLDER}/table.csv).', '',
-             '| actuators | method | NPC | stable | ' + ' | '.join(label(k) for k in SHOWN[:1]) + ' | vs NPC alone | '
-             + ' | '.join(label(k) for k in SHOWN[1:]) + ' |', '|---|---|---|---|' + '---|' * (len(SHOWN) + 1)]
+             f'| actuators | method | NPC | stable | {SHOWN["deviation_y"]} | vs NPC alone | '
+             + ' | '.join(list(SHOWN.values())[1:]) + ' |', '|---|---|---|---|' + '---|' * (len(SHOWN) + 1)]
     for name, gs in (('nominal', nominal), ('perturbed', perturbed)):
         alone = gs[0]  # none, with NPC
-        lines += [f'| {name} | {g.method} | {_npc(g)} | {len(g.stable)}/{len(g.rows)} | {cell(g, SHOWN[0])} | '
-                  f'{_versus(g, alone)} | ' + ' | '.join(cell(g, k) for k in SHOWN[1:]) + ' |' for g in gs]
+        lines += [f'| {name} | {g.method} | {_npc(g)} | {len(g.stable)}/{len(g.rows)} | '
+                  f'{cell(g, "deviation_y", spread=True)} | {_versus(g, alone)} | '
+                  + ' | '.join(cell(g, k) for k in list(SHOWN)[1:]) + ' |' for g in gs]
     lines += ['', *verdicts(nominal, perturbed, base.run.dt), '',
               '![compensation](figures/compensation.png)', '',
               *criteria_lines([*nominal, *perturbed])]
@@ -222,7 +230,8 @@ def criteria_lines(all_groups: Sequence[Group]) -> list[str]:
     """J1–J9 of the y DoF per row, as the main table (the other DoF's in table.csv)."""
     keys = [f'J{i}_y' for i in range(1, 10)]
     return ['### Benchmark criteria, y', '',
-            'J1–J9 of the y DoF (docs/ANALYSIS.md, "Benchmark criteria"), as the table above.', '',
+            'J1–J9 of the y DoF (docs/ANALYSIS.md, "Benchmark criteria"): one run\'s, or the median over the '
+            'stable runs.', '',
             '| actuators | method | NPC | ' + ' | '.join(label(k) for k in keys) + ' |', '|---|---|---|' + '---|' * 9,
             *(f'| {g.actuators} | {g.method} | {_npc(g)} | ' + ' | '.join(cell(g, k) for k in keys) + ' |'
               for g in all_groups)]

@@ -209,7 +209,8 @@ def compensation_figure(nominal: Series, perturbed: Series, path: Path, title: s
         ax.set_yscale('log')
         ax.set_xticks(range(len(methods)), methods)
         ax.set_xlim(-0.6, len(methods) - 0.4)
-        ax.set_ylabel(label(measure))
+        ax.set_ylabel({'deviation_y': 'peak y deviation (mm)', 'peak_track_y': 'peak e_track,y (mm)'}.get(
+            measure, label(measure)))
         ax.set_title({'deviation_y': "disc's peak y deviation from its reference (fidelity)",
                       'peak_track_y': 'peak y tracking error q_IP − q\'_IP'}.get(measure, measure), fontsize=9,
                      pad=26)
@@ -229,6 +230,7 @@ ILC_SHOWN = (('peak_dev_y_mm', 'peak |y_N − y_N,ref|'), ('peak_e_track_y_mm', 
 def ilc_figure(series: dict[bool, list[dict[str, Any]]], path: Path) -> Path:
     """ILC's error per trial, with NPC and without (one panel each), log scale; a diverged trial marked red."""
     fig, axes = plt.subplots(1, 2, figsize=(MIN_WIDTH * 1.2, 4.0), constrained_layout=True, sharey=True)
+    count = max(int(r['trial']) for rows in series.values() for r in rows)
     for ax, npc in zip(axes, (True, False), strict=True):
         rows = series[npc]
         trials = [int(r['trial']) for r in rows]
@@ -236,10 +238,14 @@ def ilc_figure(series: dict[bool, list[dict[str, Any]]], path: Path) -> Path:
             ax.semilogy(trials, [r[key] for r in rows], marker='o', label=text)
         for r in rows:
             if r['diverged']:
-                ax.annotate('diverged', (r['trial'], r['peak_dev_y_mm']), color='tab:red', fontsize=8)
+                ax.scatter([r['trial']], [r['peak_dev_y_mm']], marker='x', s=80, color='tab:red', zorder=3)
+                ax.annotate('diverged', (r['trial'], r['peak_dev_y_mm']), xytext=(0, 8), textcoords='offset points',
+                            ha='center', va='bottom', color='tab:red', fontsize=8)
         ax.set_title(f'ILC {"with" if npc else "without"} NPC', fontsize=10)
         ax.set_xlabel('trial')
-        ax.set_xticks(trials)
+        ax.set_xticks(range(1, count + 1))
+        ax.set_xlim(0.5, count + 0.5)
+        ax.margins(y=0.15)
         ax.grid(True, which='both', alpha=0.3)
     axes[0].set_ylabel('mm')
     axes[0].legend(fontsize=8)
