@@ -199,10 +199,12 @@ def test_an_earlier_reproduction_with_the_platform_is_replaced_and_nothing_else(
     assert done.returncode == 0, done.stderr  # on two runs the findings are not decided: no failure
     assert sorted(p.name for p in (out / 'platform').iterdir()) == ['cascade', 'lag']
     assert sorted(p.name for p in (out / 'platform' / 'lag').iterdir()) == ['npc']
-    again = rths('paper', *short, '--overwrite')
+    assert (out / 'compensation' / 'table.csv').is_file()  # the tracking compensation section's, replaced too
+    again = rths('paper', *short, '--overwrite', '--no-compensation')
     assert again.returncode == 0, again.stderr
+    assert not (out / 'compensation').exists()
     (out / 'platform' / 'lag' / 'mine.txt').write_text('keep me')
-    refused = rths('paper', *short, '--overwrite')
+    refused = rths('paper', *short, '--overwrite', '--no-compensation')
     assert refused.returncode == 2 and 'platform/lag/mine.txt' in refused.stderr
     assert (out / 'platform' / 'lag' / 'mine.txt').read_text() == 'keep me'
     text = (out / 'report.md').read_text(encoding='utf-8')

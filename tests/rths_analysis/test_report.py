@@ -101,6 +101,26 @@ def test_the_measures_tables_are_the_analysis_cell_by_cell(paper):
     assert float(deviation[1]) == pytest.approx(expected['x']['deviation_peak'] * 1e3, rel=5e-4)
 
 
+def test_the_compensation_section_s_loops_without_a_compensator_are_the_study_s_runs(paper):
+    """Its nominal rows without a compensator are npc and no_npc (fast engine), as `rths analyze` gives them."""
+    page = read_page(paper / 'report.html')
+    headings = [title for title, _ in page.tables]
+    assert headings.index('Tracking compensation') < headings.index('npc against reference')  # before Measures
+    main = page.table('Tracking compensation')
+    assert main[0][4:11] == ['peak y deviation (mm)', 'vs NPC alone', 'peak e_track,y (mm)', 'RMS e_track,y (mm)',
+                             'peak e_ref,y (mm)', 'RMS e_ref,y (mm)', 'E_NPC,y (J)']
+    for name, npc in (('npc', 'on'), ('no_npc', 'off')):
+        y = analysis_json(paper / name, paper / 'reference')['dofs']['y']
+        (row,) = [r for r in main if r[:3] == ['nominal', 'none', npc]]
+        assert row[3] == '1/1'
+        for cell, value in zip((row[4], *row[6:10]), (y['deviation_peak'], y['tracking']['peak'], y['tracking']['rms'],
+                                                       y['reference']['peak'], y['reference']['rms']), strict=True):
+            assert float(cell) == pytest.approx(1e3 * value, rel=5e-4), (name, cell, value)
+    assert [r[0] for r in page.table('ILC, error per trial')[1:]] == [str(k) for k in range(1, 11)]
+    assert (paper / 'compensation' / 'table.csv').is_file()
+    assert {'compensation', 'ILC'} <= set(page.images)
+
+
 def test_the_contact_tables_are_the_analysis(paper):
     page = read_page(paper / 'report.html')
     expected = analysis_json(paper / 'reference', None)['contact']

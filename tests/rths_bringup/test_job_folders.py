@@ -48,8 +48,8 @@ def test_every_command_refuses_a_folder_of_another_kind_naming_it(run_folder):
 
 def test_a_sweep_into_a_reproduction_is_refused_and_overwrite_leaves_nothing_of_the_earlier_sweep(tmp_path):
     paper = tmp_path / 'paper'
-    assert rths('paper', '--engine', 'inprocess', '--scenarios', 'npc', '--no-platform', *SHORT, '-o',
-                str(paper)).returncode == 0
+    assert rths('paper', '--engine', 'inprocess', '--scenarios', 'npc', '--no-platform', '--no-compensation', *SHORT,
+                '-o', str(paper)).returncode == 0
     refused = rths('sweep', '-s', 'npc', *SHORT, '--grid', 'npc.g_p.y=0,800', '-o', str(paper), '--overwrite')
     assert refused.returncode == 2
     assert (f"{paper} holds a paper reproduction; rths sweep writes only into an empty folder or a sweep's"

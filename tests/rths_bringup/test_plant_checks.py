@@ -105,7 +105,7 @@ def test_paper_refuses_a_reference_of_another_plant_before_anything_runs(tmp_pat
     overlay.write_text(overlay.read_text() + '    exp:\n      m: 0.5\n')
     out = tmp_path / 'paper'
     args = ('paper', '--config-dir', config, '--engine', 'inprocess', '--scenarios', 'reference,npc',
-            '--no-platform', *SHORT, '-o', out)
+            '--no-platform', '--no-compensation', *SHORT, '-o', out)
     refused = rths(*args)
     assert refused.returncode == 2 and not out.exists()
     assert 'reference is a reference of another plant than npc: exp.m 0.3813 ≠ 0.5' in refused.stderr

@@ -155,15 +155,20 @@ def verdicts(nominal: list[Group], perturbed: list[Group], dt: float) -> list[st
     for nom, per in zip(nominal, perturbed, strict=True):
         name = f'`{per.method}` {"with" if per.npc else "without"} NPC'
         lost = [r for r in per.rows if r['verdict'] != 'stable']
-        on_nominal = '' if nom.stable else ' (and on the nominal one)'
         if not lost:
             lines.append(f'- {name}: stable on all {len(per.rows)} actuators' +
                          (', but not on the nominal one' if not nom.stable else '') + '.')
             continue
+        diverged = sum(r['verdict'] == 'diverged' for r in lost)
+        others = ', '.join(f'{sum(r["verdict"] == v for r in lost)} {v}' for v in sorted({r['verdict'] for r in lost})
+                           if v != 'diverged')  # a run that failed to start, or one the supervisor held
+        said = (f'**{diverged} of {len(per.rows)} diverge**' if diverged else f'**{len(lost)} of {len(per.rows)} '
+                'do not run to the end**') + (f' ({others})' if others else '')
         first = min((r['diverged_at_s'] for r in lost if r.get('diverged_at_s') is not None), default=None)
         when = f', the first at t = {first:.3g} s' if first is not None else ''
         kept = [r for r in per.rows if r['verdict'] == 'stable']
-        lines.append(f'- {name}: **{len(lost)} of {len(per.rows)} diverge**{on_nominal}{when}, on {_where(lost, dt)}'
+        on_nominal = '' if nom.stable else ' (and on the nominal one)'
+        lines.append(f'- {name}: {said}{on_nominal}{when}, on {_where(lost, dt)}'
                      + (f'; stable on {_where(kept, dt)}.' if kept else '.'))
     robust = [p for p in perturbed if len(p.stable) == len(p.rows) and p.median('deviation_y') is not None]
     alone = next(p for p in perturbed if p.method == 'none' and p.npc)

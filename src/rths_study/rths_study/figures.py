@@ -197,7 +197,7 @@ def compensation_figure(nominal: Series, perturbed: Series, path: Path, title: s
                 values = [scale * r[measure] for r in rows if r['verdict'] == 'stable'
                           and isinstance(r.get(measure), float) and math.isfinite(r[measure])]
                 x = methods.index(method) + (-0.17 if npc else 0.17)
-                jitter = np.linspace(-0.06, 0.06, len(values)) if marker == 'o' and len(values) > 1 else 0.0
+                jitter = np.linspace(-0.06, 0.06, len(values)) if marker == 'o' else np.zeros(len(values))
                 ax.scatter(x + jitter, values, s=14 if marker == 'o' else 36, marker=marker, alpha=0.7 if
                            marker == 'o' else 1.0, color=colours[npc] if marker == 'o' else 'black', zorder=3,
                            label=(f'{"with" if npc else "without"} NPC' if marker == 'o' else
@@ -206,6 +206,9 @@ def compensation_figure(nominal: Series, perturbed: Series, path: Path, title: s
                 if lost and marker == 'o':
                     ax.annotate(f'{lost}/{len(rows)}\ndiverged', (x, 1.0), xycoords=('data', 'axes fraction'),
                                 ha='center', va='bottom', fontsize=8, color='tab:red')
+                elif lost:  # the nominal actuator's run diverged: a red cross on the axis
+                    ax.scatter([x], [0.02], marker='x', s=50, color='tab:red', transform=ax.get_xaxis_transform(),
+                               zorder=3, clip_on=False)
         ax.set_yscale('log')
         ax.set_xticks(range(len(methods)), methods)
         ax.set_xlim(-0.6, len(methods) - 0.4)

@@ -31,15 +31,16 @@ REFERENCE = {'transfer.mode': 'ideal', 'npc.enabled': 'false', 'compensation.met
 def trial_errors(q_ip: Array, q_ip_actual: Array, disc_y: Array, disc_y_reference: Array) -> dict[str, float]:
     """A trial's row (`COLUMNS` but the trial): peak |y_N − y_N,ref|, peak and RMS e_track = q_IP − q'_IP per DoF.
 
-    ``q_ip`` and ``q_ip_actual`` are (exchanges, 3); the deviation over the samples both runs have.
+    ``q_ip`` and ``q_ip_actual`` are (exchanges, 3); the deviation over the samples both runs have (NaN: none,
+    a run that diverged at its start).
     """
     e = q_ip - q_ip_actual
     n = min(len(disc_y), len(disc_y_reference))
-    row = {'peak_dev_y_mm': 1e3 * float(np.max(np.abs(disc_y[:n] - disc_y_reference[:n])))}
+    row = {'peak_dev_y_mm': 1e3 * float(np.max(np.abs(disc_y[:n] - disc_y_reference[:n]))) if n else math.nan}
     for i, dof in enumerate(DOFS):
         unit, scale = ('mrad', 1e3) if dof == 'phi' else ('mm', 1e3)
-        row[f'peak_e_track_{dof}_{unit}'] = scale * float(np.max(np.abs(e[:, i])))
-        row[f'rms_e_track_{dof}_{unit}'] = scale * math.sqrt(float(np.mean(e[:, i] ** 2)))
+        row[f'peak_e_track_{dof}_{unit}'] = scale * float(np.max(np.abs(e[:, i]))) if len(e) else math.nan
+        row[f'rms_e_track_{dof}_{unit}'] = scale * math.sqrt(float(np.mean(e[:, i] ** 2))) if len(e) else math.nan
     return row
 
 
