@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -217,10 +218,15 @@ def _compensation(job: jobs.Job, base: Parameters) -> list[str]:
     from rths_study.sweep import Runner  # noqa: PLC0415
 
     console.print('[bold]tracking compensation[/] (fast engine, 2 processes)')
-    say = lambda text: console.print(f'  {text}', markup=False, highlight=False)  # noqa: E731
+    def say(text: str) -> None:
+        console.print(f'  {text}', markup=False, highlight=False)
+
+    start = time.monotonic()
     try:
         with Runner(jobs=2) as runner:
-            return section(base, job.folder, runner, say=say)
+            lines = section(base, job.folder, runner, say=say)
+        say(f'tracking compensation: {time.monotonic() - start:.1f} s')
+        return lines
     except KeyboardInterrupt:
         _stop(job, 'stopped by SIGINT in the tracking compensation section', 130)
     except SweepIncompleteError as err:
