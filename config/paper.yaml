@@ -59,7 +59,7 @@
       t_lp: [0.05, 0.05, 0.05]  # s
       t_d: [0.005, 0.005, 0.05] # s
     compensation:               # tracking compensation before the actuator (MODEL.md 14); none: the study's loop
-      method: none              # none | inverse | lead | ats
+      method: none              # none | inverse | lead | ats | ilc
       model:                    # the nominal actuator the compensator knows (never transfer.*)
         f_n: [10.0, 10.0, 10.0] # Hz
         zeta: [0.7, 0.7, 0.7]
@@ -78,9 +78,9 @@
         a2_max: 0.01            # s^2
       ilc:                      # iterative learning control over trials (MODEL.md 14)
         correction: ''          # a .npy of the correction per exchange (x, y, phi); '' none
-        gain: [0.5, 0.5, 0.5]
-        shift: [0.0223, 0.0223, 0.0223]  # s, the lag's delay
-        q_bandwidth: 5.0        # Hz, zero-phase Q-filter
+        base: lead              # none | lead | inverse: the feedback compensator within each trial
+        gain: [0.5, 0.5, 0.5]   # learning gain on the nominal lag's inverse of the error
+        q_bandwidth: 40.0       # Hz, zero-phase Q-filter
         bound: [0.01, 0.01, 0.1]  # m, m, rad
     ros:
       frame_id: world

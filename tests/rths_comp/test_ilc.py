@@ -7,7 +7,7 @@ import pytest
 
 from rths_common.planar import through_pose_codec
 from rths_comp.errors import CorrectionFileError
-from rths_comp.ilc import learned, save_correction, zero_phase_lowpass
+from rths_comp.ilc import learned, model_inverse, save_correction, zero_phase_lowpass
 from rths_engine.engine import Simulation, run_declared
 from rths_engine.fast import simulate
 from tests.support import scenario
@@ -25,7 +25,7 @@ def correction_file(tmp_path, exchanges: int):
 def test_the_correction_is_added_to_q_ip_in_both_engines(tmp_path):
     path, u = correction_file(tmp_path, 2001)
     params = scenario('npc', 'run.t_stop=0.2', 'compensation.method=ilc', f'compensation.ilc.correction={path}',
-                      'safety.enabled=false')
+                      'compensation.ilc.base=none', 'safety.enabled=false')
     sim = Simulation(params)
     rows = sim.run()
     by = {t: np.array([r[i] for r in rows]) for i, t in enumerate(sim.topics)}
@@ -38,9 +38,9 @@ def test_the_correction_is_added_to_q_ip_in_both_engines(tmp_path):
     assert np.array_equal(fast.block('q_ip_actual_x'), by['ip/actual'])
 
 
-def test_without_a_file_the_first_trial_runs_uncompensated():
+def test_without_a_file_or_a_base_the_first_trial_runs_uncompensated():
     plain, first = (Simulation(scenario('npc', 'run.t_stop=0.1', *extra)) for extra in
-                    ((), ('compensation.method=ilc', "compensation.ilc.correction=''")))
+                    ((), ('compensation.method=ilc', "compensation.ilc.correction=''", 'compensation.ilc.base=none')))
     rows, rows_first = plain.run(), first.run()
     assert [r[0] for r in rows] == [r[first.topics.index('ip/command')] for r in rows_first]
 
@@ -60,6 +60,34 @@ def test_the_q_filter_has_no_phase_and_the_update_is_bounded():
     assert np.max(np.abs(filtered[middle] - slow[middle])) < 0.01  # the 400 Hz part gone, the 1 Hz one in phase
     u = [0.0] * 100
     e = [0.0] * 50 + [1.0] * 50
-    out = learned(u, e, 0.5, 10, 1.0, 0.3)
+    out = learned(u, e, 0.5, 0.0, 0.0, 1.0, 0.3)
     assert out[0] == 0.0  # the actuator starts at rest at q_IP(0)
-    assert out[39] == 0.0 and out[40] == 0.3 and max(out) == 0.3  # e 10 exchanges ahead, γ·e = 0.5 clamped to 0.3
+    assert out[49] == 0.0 and out[50] == 0.3 and max(out) == 0.3  # L = 1 (a_1 = a_2 = 0): γ·e = 0.5 clamped to 0.3
+
+
+def test_the_learning_filter_is_the_forward_euler_lags_exact_inverse():
+    from rths_comp.compensation import comp_constants
+    from rths_transfer.actuator import lag_constants, lag_step
+
+    dt, f_n, zeta = 1e-4, 10.0, 0.7
+    k = comp_constants('inverse', f_n, zeta, 0.0, 100.0, 0.0, 1, 0.5, 0.0, 1e-3, 0.5, 2.0, 0.1, 0.01, dt, False)
+    t = np.arange(3000) * dt
+    wanted = [0.0, 0.0, *(1e-3 * np.sin(2 * np.pi * 3 * t) ** 2)]  # q'(0) = q'(1) = 0: the lag starts at rest
+    command = model_inverse(wanted, k[1], k[2])
+    q, v, lag, got = 0.0, 0.0, lag_constants(f_n, zeta), []
+    for u in command:
+        got.append(q)
+        q, v = lag_step(q, v, u, lag, dt)
+    assert np.max(np.abs(np.array(got[:-2]) - wanted[:-2])) < 1e-15  # L·P = 1: one trial learns it all
+
+
+def test_ilc_adds_its_correction_to_the_base_compensators_command(tmp_path):
+    path, u = correction_file(tmp_path, 2001)
+    common = ('npc', 'run.t_stop=0.2', 'safety.enabled=false')
+    lead = simulate(scenario(*common, 'compensation.method=lead'))
+    ilc = simulate(scenario(*common, 'compensation.method=ilc', f'compensation.ilc.correction={path}'))
+    zero = simulate(scenario(*common, 'compensation.method=ilc'))  # base lead by default, u = 0: lead exactly
+    assert np.array_equal(zero.signals, lead.signals)
+    first = 2  # c(0) and c(1) are the same commands; later the actuator's motion (hence q_IP) differs
+    assert np.array_equal(ilc.block('c_x')[:first], lead.block('c_x')[:first] + u[:first])
+    assert not np.array_equal(ilc.block('c_x'), lead.block('c_x'))

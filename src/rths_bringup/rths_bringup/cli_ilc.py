@@ -25,6 +25,7 @@ from rths_common import jobs
 from rths_common.errors import JobFolderError, ParameterError
 from rths_common.paramfiles import with_overrides
 from rths_common.params import DOFS, Parameters
+from rths_comp.compensation import comp_constants
 from rths_comp.ilc import learned, save_correction
 
 COLUMNS = ('trial', 'peak_dev_y_mm', 'peak_e_track_x_mm', 'peak_e_track_y_mm', 'peak_e_track_phi_mrad',
@@ -55,8 +56,13 @@ def next_correction(params: Parameters, run: RunData, last: np.ndarray) -> np.nd
     c, t_x = params.compensation, params.run.dt_exchange
     e = run.q_ip - run.q_ip_actual
     alpha = min(1.0, 2.0 * math.pi * c.ilc_q_bandwidth * t_x)
-    columns = [learned([float(v) for v in last[:, i]], [float(v) for v in e[:, i]], c.ilc_gain[i],
-                       round(c.ilc_shift[i] / t_x), alpha, c.ilc_bound[i]) for i in range(3)]
+    columns = []
+    for i in range(3):  # L's weights are the nominal inverse's (compensation.model.*), whatever the base
+        weights = comp_constants('inverse', c.model_f_n[i], c.model_zeta[i], c.model_delay[i], c.bandwidth[i],
+                                 c.lead_time[i], c.lead_order, c.ats_window, c.ats_warmup, c.ats_regularization,
+                                 c.ats_a0_min, c.ats_a0_max, c.ats_a1_max, c.ats_a2_max, t_x, i == 2)
+        columns.append(learned([float(v) for v in last[:, i]], [float(v) for v in e[:, i]], c.ilc_gain[i],
+                               weights[1], weights[2], alpha, c.ilc_bound[i]))
     return np.array(columns, dtype=np.float64).T
 
 

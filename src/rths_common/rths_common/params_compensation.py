@@ -37,9 +37,10 @@ class CompensationParams:
 
     ilc_correction: str = _p('', "ilc: the correction per exchange, a .npy of shape (exchanges, 3) (x, y, φ) as "
                              "rths_comp.ilc writes it; '' none (the first trial)", key='ilc.correction')
+    ilc_base: Literal['none', 'lead', 'inverse'] = _p(
+        '', "ilc: the feedback compensator within each trial that the learned correction adds to ('lead' or "
+        "'inverse' with their own parameters; 'none': c = q_IP + u)", key='ilc.base')
     ilc_gain: Triple = _p('1', 'ilc: learning gain γ per DoF', 'non_negative', 'ilc.gain')
-    ilc_shift: Triple = _p('s', "ilc: the lead of the error it learns from, per DoF (the lag's delay)", 'non_negative',
-                           'ilc.shift')
     ilc_q_bandwidth: float = _p('Hz', "ilc: the Q-filter's bandwidth (zero phase: forward, then backward)", 'positive',
                                 'ilc.q_bandwidth')
     ilc_bound: Triple = _p('m, m, rad', 'ilc: the correction is clamped to ± this per DoF', 'positive', 'ilc.bound')

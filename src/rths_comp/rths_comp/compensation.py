@@ -29,21 +29,23 @@ r_0, r_1, r_2, θ_0, θ_1, θ_2), from `comp_start`."""
 
 def comp_constants(method: str, f_n: float, zeta: float, delay: float, bandwidth: float, lead_time: float,
                    order: int, window: float, warmup: float, regularization: float, a0_min: float, a0_max: float,
-                   a1_max: float, a2_max: float, t_x: float, wrapped: bool) -> CompConstants:
+                   a1_max: float, a2_max: float, t_x: float, wrapped: bool, ilc_base: str = 'none') -> CompConstants:
     """One DoF's constants at the exchange period T_x (§14): the differences' weights, the low-pass, ATS's window.
 
     ``inverse``: a_1 = (2ζ/ω + τ)/T_x, a_2 = (1/ω² + 2ζτ/ω + τ²/2)/T_x², α = 2π·f_c·T_x; ``lead``:
     s = τ_L/T_x, a_1 = s, a_2 = s(s+1)/2, a_3 = s(s+1)(s+2)/6 up to the order, α = 1; ``ats``: the
-    nominal inverse's normalised coefficients ϑ⁰, T_0 = 1/ω, α as inverse's; ``wrapped``: φ's differences wrap.
+    nominal inverse's normalised coefficients ϑ⁰, T_0 = 1/ω, α as inverse's; ``ilc``: those of ``ilc_base``
+    (none, lead or inverse), the feedback within each trial; ``wrapped``: φ's differences wrap.
     """
     code = METHODS[method]
+    base = METHODS[ilc_base] if code == ILC else code
     omega = 2.0 * math.pi * f_n
     a_1 = a_2 = a_3 = 0.0
-    alpha = 2.0 * math.pi * bandwidth * t_x if code in (INVERSE, ATS) else 1.0
-    if code == INVERSE:
+    alpha = 2.0 * math.pi * bandwidth * t_x if base in (INVERSE, ATS) else 1.0
+    if base == INVERSE:
         a_1 = (2.0 * zeta / omega + delay) / t_x
         a_2 = (1.0 / (omega * omega) + 2.0 * zeta * delay / omega + 0.5 * delay * delay) / (t_x * t_x)
-    elif code == LEAD:
+    elif base == LEAD:
         s = lead_time / t_x
         a_1 = s
         a_2 = s * (s + 1.0) / 2.0 if order >= 2 else 0.0
@@ -74,7 +76,8 @@ def compensate(q: float, feedforward: float, s: CompState, k: CompConstants) -> 
 
     c = q + y, y ← y + α·(Δ − y) (α = 1: y = Δ exactly); inverse and lead: Δ = a_1·∇q + a_2·∇²q + a_3·∇³q;
     ats: Δ = (θ_0 − 1)·(q − q_0) + θ_1·∇q/T_x + θ_2·∇²q/T_x² with the coefficients of `identify`; ilc:
-    Δ = ``feedforward``, the learned correction u(j) (`rths_comp.ilc`; the other methods ignore it).
+    c = q + y + ``feedforward``, y its base's (lead, inverse; none: 0) and u(j) the learned correction
+    (`rths_comp.ilc`; the other methods ignore it).
     """
     method, a_1, a_2, a_3, alpha, wrapped = k[0], k[1], k[2], k[3], k[4], k[5]
     d_1 = difference(q, s[0], wrapped)
@@ -83,12 +86,11 @@ def compensate(q: float, feedforward: float, s: CompState, k: CompConstants) -> 
     if method == ATS:
         t_x = k[17]
         delta = (s[16] - 1.0) * (q - s[4]) + s[17] * (d_1 / t_x) + s[18] * (d_2 / (t_x * t_x))
-    elif method == ILC:
-        delta = feedforward
     else:
         delta = a_1 * d_1 + a_2 * d_2 + a_3 * d_3
     y = delta if alpha >= 1.0 else s[3] + alpha * (delta - s[3])
-    return q + y, (q, d_1, d_2, y, s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11], s[12], s[13], s[14], s[15],
+    c = q + y + feedforward if method == ILC else q + y
+    return c, (q, d_1, d_2, y, s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11], s[12], s[13], s[14], s[15],
                s[16], s[17], s[18])
 
 

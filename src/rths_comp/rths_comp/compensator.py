@@ -20,7 +20,7 @@ def constants_of(params: Parameters) -> tuple[CompConstants, CompConstants, Comp
     t_x = params.run.dt_exchange
     x, y, phi = (comp_constants(c.method, c.model_f_n[i], c.model_zeta[i], c.model_delay[i], c.bandwidth[i],
                                 c.lead_time[i], c.lead_order, c.ats_window, c.ats_warmup, c.ats_regularization,
-                                c.ats_a0_min, c.ats_a0_max, c.ats_a1_max, c.ats_a2_max, t_x, i == 2)
+                                c.ats_a0_min, c.ats_a0_max, c.ats_a1_max, c.ats_a2_max, t_x, i == 2, c.ilc_base)
                  for i in range(3))
     return x, y, phi
 

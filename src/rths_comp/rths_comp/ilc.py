@@ -1,10 +1,10 @@
 """Iterative learning control over repeated trials of the same excitation (docs/MODEL.md §14, `ilc`).
 
-Within a trial the correction u(j) per DoF is a fixed feedforward (`compensate`: c = q_IP + u);
-between trials `learned` makes the next one from the last trial's tracking error e = q_IP − q'_IP:
-u_{k+1} = clamp(Q[u_k + γ·e_k(· + m)], ±bound), m = the error's lead in exchanges, Q a zero-phase
-first-order low-pass (forward, then backward). Pure functions of floats; the files are .npy arrays
-of shape (exchanges, 3), read and written here only.
+Within a trial the correction u(j) per DoF is a fixed feedforward added to the base compensator's
+command (`compensate`: c = q_IP + y + u); between trials `learned` makes the next one from the last
+trial's tracking error e = q_IP − q'_IP (14.1): u_{k+1} = clamp(Q[u_k + γ·L e_k], ±bound), L the
+nominal lag's inverse by forward differences (14.2), Q a zero-phase first-order low-pass (14.3).
+Pure functions of floats; the files are .npy arrays of shape (exchanges, 3), read and written here only.
 """
 
 from __future__ import annotations
@@ -55,15 +55,30 @@ def zero_phase_lowpass(values: Sequence[float], alpha: float) -> list[float]:
     return out
 
 
-def learned(u: Sequence[float], error: Sequence[float], gain: float, lead: int, alpha: float,
-            bound: float) -> list[float]:
-    """One DoF's next correction: Q[u + γ·e(j + m)] clamped to ±bound, u(0) = 0 (the actuator starts at rest).
+def model_inverse(error: Sequence[float], a_1: float, a_2: float) -> list[float]:
+    """L e (14.2): the nominal lag's inverse of the error, e_j + a_1·(e_{j+1} − e_j) + a_2·(e_{j+2} − 2e_{j+1} + e_j).
 
-    ``error`` is the last trial's e = q_IP − q'_IP per exchange; beyond its end its last value counts.
+    a_1, a_2 are the `inverse` method's weights (`comp_constants`); forward differences, as the trial
+    is over: with N = 1 and no model delay it is the forward-Euler lag's exact inverse. Beyond the
+    error's end its last value counts.
     """
     last = len(error) - 1
-    raw = [u[j] + gain * error[min(j + lead, last)] for j in range(len(u))]
-    filtered = zero_phase_lowpass(raw, alpha)
+    out = []
+    for j in range(last + 1):
+        e_0, e_1, e_2 = error[j], error[min(j + 1, last)], error[min(j + 2, last)]
+        out.append(e_0 + a_1 * (e_1 - e_0) + a_2 * ((e_2 - e_1) - (e_1 - e_0)))
+    return out
+
+
+def learned(u: Sequence[float], error: Sequence[float], gain: float, a_1: float, a_2: float, alpha: float,
+            bound: float) -> list[float]:
+    """One DoF's next correction (14.1): Q[u + γ·L e] clamped to ±bound, u(0) = 0 (the actuator starts at rest).
+
+    ``error`` is the last trial's e = q_IP − q'_IP per exchange; ``alpha`` is Q's 2π·f_Q·T_x, 1 no filter.
+    """
+    step = model_inverse(error, a_1, a_2)
+    raw = [u[j] + gain * step[j] for j in range(len(u))]
+    filtered = zero_phase_lowpass(raw, alpha) if alpha < 1.0 else raw
     out = [-bound if v < -bound else bound if v > bound else v for v in filtered]
     out[0] = 0.0
     return out
