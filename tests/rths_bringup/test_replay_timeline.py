@@ -58,3 +58,24 @@ def test_the_closing_words_say_what_was_published_and_over_which_span():
     assert lines[1].startswith('replay: warning: the bag ends early (cut at byte 100)')
     waited = ReplayResult(0, {}, 0.0, 3.0, None, waited_out='replay: gave up after 3 s (--wait-timeout): ...')
     assert summary_lines(waited) == ['replay: gave up after 3 s (--wait-timeout): ...', 'replay: published nothing']
+
+
+def test_a_compensated_bag_replays_its_compensated_command_by_default(short_run, tmp_path):
+    from rths_analysis.bag import read_raw
+    from rths_common.topics import ALL_TOPICS, IP_COMPENSATED
+
+    out = tmp_path / 'lead'
+    create_run_dir(out, overwrite=False)
+    assert simulate(scenario('npc', 'run.t_stop=0.05', 'compensation.method=lead'), out, scenario='npc',
+                    storage='mcap', parameter_files=[], overrides=[]).finished
+    messages, types, _ = timeline(out, None)
+    compensated = IP_COMPENSATED.resolve()
+    assert types[compensated] == IP_COMPENSATED.msgtype
+    raws, held, _ = read_raw(out, [], None)
+    assert set(types) == set(held)  # every topic of the bag, ip/compensated among them
+    assert [m[3] for m in messages if m[2] == compensated] == [bytes(r) for r in raws[compensated]]
+    order = [t.resolve() for t in ALL_TOPICS]
+    first = [m[2] for m in messages if m[0] == messages[-1][0] and m[2] != '/clock']  # one sample's messages
+    assert first == sorted(first, key=order.index) and compensated in first
+    plain, plain_types, _ = timeline(short_run, None)  # an uncompensated bag: no such topic, and no complaint
+    assert compensated not in plain_types and plain

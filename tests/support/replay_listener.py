@@ -11,13 +11,13 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from rths_common.ros import LOOP_QOS, msg_class, prepare_environment
-from rths_common.topics import TOPICS
+from rths_common.topics import ALL_TOPICS
 
 out, expected = sys.argv[1], int(sys.argv[2])
 prepare_environment()
 rclpy.init()
 node = Node('replay_listener')
-types = {t.resolve(): t.msgtype for t in TOPICS}
+types = {t.resolve(): t.msgtype for t in ALL_TOPICS}
 subs = {name: node.create_subscription(msg_class(types[name]), name, lambda _m: None, LOOP_QOS, raw=True)
         for name in sys.argv[3:]}
 got: dict[str, list[str]] = {name: [] for name in subs}

@@ -1,7 +1,8 @@
 """Replay a recorded run on ROS 2: every message of the bag, with /clock, at the recorded pace scaled by R.
 
 For a plotting tool (PlotJuggler, Foxglove with use_sim_time), or to drive a rig open loop
-with a recorded command (``--topics /rths/ip/command``). Messages go out serialised, exactly
+with a recorded command (``--topics /rths/ip/command``). By default every topic of the loop the
+bag holds: the study's, and a compensated run's ip/compensated or a rig's diagnostics. Messages go out serialised, exactly
 the bytes of the bag, in order of their header stamps (simulated time); those of one sample
 go out together. A bag without /clock gets one Clock per sample.
 
@@ -33,7 +34,7 @@ from typing import Any, Literal
 from rths_analysis.bag import read_raw
 from rths_analysis.errors import BagError
 from rths_common import cdr
-from rths_common.topics import CLOCK, DEFAULT_NAMESPACE, TOPICS
+from rths_common.topics import ALL_TOPICS, CLOCK, DEFAULT_NAMESPACE, TOPICS
 
 Message = tuple[int, int, str, bytes]
 """(stamp in ns, order of the topic, topic, serialised message)."""
@@ -80,12 +81,19 @@ def summary_lines(result: ReplayResult) -> list[str]:
 
 def timeline(run: Path, topics: Sequence[str] | None, namespace: str = DEFAULT_NAMESPACE) -> tuple[
         list[Message], dict[str, str], str | None]:
-    """Every message to send, in stamp order, the type of each topic, and where the bag ends early (or None)."""
-    known = [t.resolve(namespace) for t in TOPICS]
+    """Every message to send, in stamp order, the type of each topic, and where the bag ends early (or None).
+
+    By default the study's topics, and those a bag holds beyond them (a compensated run's
+    ip/compensated, a rig's diagnostics): what a viewer of the live run sees.
+    """
+    known = [t.resolve(namespace) for t in ALL_TOPICS]
     chosen = list(dict.fromkeys([*(topics or known), '/clock']))  # /clock always goes out
     raws, types, truncated = read_raw(run, [], chosen)
     if '/clock' not in types:
         chosen.remove('/clock')
+    if not topics:  # the study's topics must be there, the others only where the run had them
+        required = {t.resolve(namespace) for t in TOPICS}
+        chosen = [name for name in chosen if name in types or name in required]
     unknown = [name for name in chosen if name not in types]
     if unknown:
         raise BagError(f'{run}: no topic {", ".join(unknown)} in the bag (it has {", ".join(sorted(types))})')
@@ -227,7 +235,7 @@ def main(argv: list[str] | None = None) -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('run', type=Path)
     parser.add_argument('--rate', type=float, default=1.0, help='1: recorded pace; 0: as fast as possible')
-    parser.add_argument('--topics', nargs='*', help='absolute topic names (default: every topic of the loop)')
+    parser.add_argument('--topics', nargs='*', help='absolute topic names (default: every topic of the loop the bag holds)')
     parser.add_argument('--wait-subscribers', type=int, default=0,
                         help='wait until each selected topic (all but /clock by default) has this many subscribers')
     parser.add_argument('--wait-timeout', type=float, default=60.0, help='seconds; 0: wait forever')
