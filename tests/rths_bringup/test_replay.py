@@ -129,3 +129,34 @@ def test_a_truncated_bag_replays_what_it_holds_and_says_so(short_run, tmp_path, 
     assert held <= clocks <= held + 1
     assert f'replay: published {held + clocks} messages on 2 topic(s)' in done.stderr
     assert 'replay: warning: the bag ends early' in done.stderr
+
+
+def test_a_compensated_bag_replays_what_a_viewer_sees_live(tmp_path, domain):
+    """Without --topics: ip/compensated goes out under its live name and type beside the study's topics, byte for byte."""
+    run = tmp_path / 'lead'
+    done = subprocess.run([sys.executable, '-m', 'rths_bringup', 'sim', '-s', 'npc', '-o', str(run), '--set',
+                           'run.t_stop=0.05', '--set', 'compensation.method=lead'], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    raws, types, _ = read_raw(run, [], None)
+    assert '/rths/ip/compensated' in types
+    topics = sorted(types)  # what a viewer of the live run subscribes to: every topic, by name
+    env = {**os.environ, 'ROS_DOMAIN_ID': domain}
+    received = tmp_path / 'received.json'
+    listener = subprocess.Popen([sys.executable, str(SUPPORT / 'replay_listener.py'), str(received),
+                                 str(sum(len(raws[t]) for t in topics)), *topics], env=env, stdout=subprocess.PIPE,
+                                text=True)
+    try:
+        assert listener.stdout is not None and listener.stdout.readline().strip() == 'ready'
+        done = subprocess.run([sys.executable, '-m', 'rths_bringup', 'replay', str(run), '--rate', '0',
+                               '--wait-subscribers', '1'], env=env, cwd=ROOT, capture_output=True, text=True,
+                              timeout=120, check=False)
+        assert done.returncode == 0, done.stderr
+        assert f'on {len(topics)} topic(s)' in done.stderr
+        assert listener.wait(timeout=60) == 0
+    finally:
+        listener.kill()
+        listener.wait(timeout=30)
+    got = json.loads(received.read_text())
+    for topic in topics:
+        assert got[topic] == [bytes(r).hex() for r in raws[topic]], topic
