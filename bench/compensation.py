@@ -8,27 +8,36 @@ Prints, each measured in this one run:
    ±30 %, delay 0–5 ms, uniform), each method with and without NPC: stable plants, the median and
    the worst peak y deviation, and the median ratio to NPC alone on the same plant;
 3. what the compensator costs per exchange inside the transfer block (the scalar engine's CPU
-   time with it less without, interleaved, best of --repeat).
+   time with it less without, interleaved, best of --repeat);
+4. ILC over --trials trials (the law of `rths ilc`, each trial a fast run): with NPC and without
+   on the nominal plant, with NPC on two perturbed ones; per trial the peak and RMS tracking
+   error in y and x, and the last trial's in % of the first's.
 
 Targets (issue 20): nominal ``inverse`` without NPC stable with peak y deviation ≤ 0.01 mm; over
 the perturbed plants at least one method stable on 20/20 with NPC, its median peak y deviation
-≤ 30 % of NPC alone (goal ≤ 10 %).
+≤ 30 % of NPC alone (goal ≤ 10 %); ILC on the nominal plant with NPC: the last of 10 trials' peak y
+tracking error ≤ 10 % of the first's.
 
-    .venv/bin/python bench/compensation.py [--plants 20] [--seed 20] [--repeat 3]
+    .venv/bin/python bench/compensation.py [--plants 20] [--seed 20] [--repeat 3] [--trials 10]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import random
 import statistics
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
+from rths_bringup.cli_ilc import next_correction
 from rths_common import config
 from rths_common.paramfiles import with_overrides
 from rths_common.params import Parameters
+from rths_comp.ilc import save_correction
 from rths_engine.engine import Simulation
 from rths_engine.fast import simulate
 
@@ -115,18 +124,58 @@ def cost(repeat: int) -> None:
               + ('' if method == 'none' else f'  (+{1e6 * extra:.2f} µs)'))
 
 
+ILC_PLANTS = (('npc', {}), ('no_npc', {}), ('npc', {'transfer.f_n': '12', 'transfer.zeta': '0.5'}),
+              ('npc', {'transfer.f_n': '8', 'transfer.zeta': '0.9', 'transfer.delay': '50'}))
+"""ILC's series: the nominal plant with NPC and without, two perturbed plants with NPC (delay 50 samples: 5 ms)."""
+
+
+def ilc_series(trials: int) -> None:
+    """`rths ilc`'s law over ``trials`` fast runs per plant: the error per trial, the last in % of the first."""
+    print(f'\nILC over {trials} trials (compensation.ilc.* defaults), peak / RMS tracking error (mm) per trial:')
+    with tempfile.TemporaryDirectory() as folder:
+        for base, plant in ILC_PLANTS:
+            params = with_overrides(scenario(base), **plant, **{'compensation.method': 'ilc'})
+            correction = np.zeros((params.run.exchanges, 3))
+            path, rows = '', []
+            for k in range(1, trials + 1):
+                run = simulate(with_overrides(params, **{'compensation.ilc.correction': repr(path)}))
+                if run.diverged:
+                    rows.append(None)
+                    break
+                e = run.block('q_ip_x') - run.block('q_ip_actual_x')
+                rows.append([f(e[:, i]) for i in (1, 0) for f in (lambda v: float(np.max(np.abs(v))),
+                                                                   lambda v: math.sqrt(float(np.mean(v * v))))])
+                correction = next_correction(params, e, correction)
+                path = str(Path(folder) / f'u_{k + 1:02d}.npy')
+                save_correction(Path(path), correction)
+            name = f'{base} {" ".join(f"{k}={v}" for k, v in plant.items()) or "nominal"}'
+            if rows[-1] is None:
+                print(f'  {name}: diverged in trial {len(rows)}')
+                continue
+            ys = ' '.join(f'{1e3 * r[0]:.4f}/{1e3 * r[1]:.4f}' for r in rows if r is not None)
+            first, last = rows[0], rows[-1]
+            print(f'  {name}\n    y: {ys}\n    last in % of the first: peak y {100 * last[0] / first[0]:.1f} %, RMS y '
+                  f'{100 * last[1] / first[1]:.1f} %, peak x {100 * last[2] / first[2]:.1f} %, RMS x '
+                  f'{100 * last[3] / first[3]:.1f} %')
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--plants', type=int, default=20)
     parser.add_argument('--seed', type=int, default=20)
     parser.add_argument('--repeat', type=int, default=3)
+    parser.add_argument('--trials', type=int, default=10, help="ILC's trials per plant (0: no ILC series)")
+    parser.add_argument('--only-ilc', action='store_true', help='the ILC series alone')
     options = parser.parse_args()
     start = time.perf_counter()
     reference = simulate(scenario('reference')).column('y_num')
     print(f'(fast engine compiled and the reference run in {time.perf_counter() - start:.1f} s)')
-    nominal(reference)
-    monte_carlo(options.plants, options.seed, reference)
-    cost(options.repeat)
+    if not options.only_ilc:
+        nominal(reference)
+        monte_carlo(options.plants, options.seed, reference)
+        cost(options.repeat)
+    if options.trials:
+        ilc_series(options.trials)
     print(f'\n{time.perf_counter() - start:.0f} s in all')
 
 

@@ -79,7 +79,7 @@
       ilc:                      # iterative learning control over trials (MODEL.md 14)
         correction: ''          # a .npy of the correction per exchange (x, y, phi); '' none
         base: lead              # none | lead | inverse: the feedback compensator within each trial
-        gain: [0.5, 0.5, 0.5]   # learning gain on the nominal lag's inverse of the error
+        gain: [0.3, 0.3, 0.3]   # learning gain on the nominal lag's inverse of the error
         q_bandwidth: 40.0       # Hz, zero-phase Q-filter
         bound: [0.01, 0.01, 0.1]  # m, m, rad
     ros:

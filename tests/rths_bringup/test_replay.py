@@ -132,7 +132,7 @@ def test_a_truncated_bag_replays_what_it_holds_and_says_so(short_run, tmp_path, 
 
 
 def test_a_compensated_bag_replays_what_a_viewer_sees_live(tmp_path, domain):
-    """Without --topics: ip/compensated goes out under its live name and type beside the study's topics, byte for byte."""
+    """Without --topics: ip/compensated goes out under its live name and type beside the study's, byte for byte."""
     run = tmp_path / 'lead'
     done = subprocess.run([sys.executable, '-m', 'rths_bringup', 'sim', '-s', 'npc', '-o', str(run), '--set',
                            'run.t_stop=0.05', '--set', 'compensation.method=lead'], cwd=ROOT, capture_output=True,

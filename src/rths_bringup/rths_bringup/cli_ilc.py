@@ -51,10 +51,9 @@ def errors_of(run: RunData, reference: RunData) -> dict[str, float]:
     return row
 
 
-def next_correction(params: Parameters, run: RunData, last: np.ndarray) -> np.ndarray:
-    """u_{k+1} per DoF from trial k's tracking error (`rths_comp.ilc.learned`), the ILC parameters of the run."""
+def next_correction(params: Parameters, e: np.ndarray, last: np.ndarray) -> np.ndarray:
+    """u_{k+1} per DoF from trial k's tracking error e = q_IP − q'_IP (rows per exchange; `rths_comp.ilc.learned`)."""
     c, t_x = params.compensation, params.run.dt_exchange
-    e = run.q_ip - run.q_ip_actual
     alpha = min(1.0, 2.0 * math.pi * c.ilc_q_bandwidth * t_x)
     columns = []
     for i in range(3):  # L's weights are the nominal inverse's (compensation.model.*), whatever the base
@@ -75,9 +74,16 @@ def write_table(out: Path, rows: list[dict[str, float]]) -> None:
     lines = ['| ' + ' | '.join(COLUMNS) + ' |', '|' + '---|' * len(COLUMNS)]
     lines += ['| ' + ' | '.join(f'{row[c]:.4g}' if c != 'trial' else str(int(row[c])) for c in COLUMNS) + ' |'
               for row in rows]
-    first, last = rows[0]['peak_e_track_y_mm'], rows[-1]['peak_e_track_y_mm']
-    lines += ['', f'Peak y tracking error of the last trial: {100 * last / first:.1f} % of the first\'s.']
+    lines += ['', "The last trial's tracking error in % of the first's: " + ', '.join(
+        f'{what} {dof} {ratio(rows, f"{what}_e_track_{dof}_mm")}' for what in ('peak', 'rms') for dof in ('y', 'x'))
+        + '.']
     (out / 'ilc.md').write_text('# ILC, error per trial\n\n' + '\n'.join(lines) + '\n', encoding='utf-8')
+
+
+def ratio(rows: list[dict[str, float]], key: str) -> str:
+    """The last row's ``key`` in % of the first's ('-' where the first is 0)."""
+    first, last = rows[0][key], rows[-1][key]
+    return f'{100 * last / first:.1f} %' if first else '-'
 
 
 def draw(out: Path, rows: list[dict[str, float]]) -> None:
@@ -145,7 +151,7 @@ def ilc(scenario: str | None, params_files: tuple[Path, ...], overrides: tuple[s
                           f'{rows[-1]["peak_e_track_y_mm"]:.4f} mm, RMS {rows[-1]["rms_e_track_y_mm"]:.4f} mm',
                           markup=False, highlight=False)
             if k < trials:
-                correction = next_correction(trial_params, run, correction)
+                correction = next_correction(trial_params, run.q_ip - run.q_ip_actual, correction)
                 path = str((out / 'corrections' / f'{trial_names(trials)[k]}.npy').resolve())
                 save_correction(Path(path), correction)
         write_table(out, rows)

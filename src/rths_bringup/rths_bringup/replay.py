@@ -1,10 +1,10 @@
 """Replay a recorded run on ROS 2: every message of the bag, with /clock, at the recorded pace scaled by R.
 
 For a plotting tool (PlotJuggler, Foxglove with use_sim_time), or to drive a rig open loop
-with a recorded command (``--topics /rths/ip/command``). By default every topic of the loop the
-bag holds: the study's, and a compensated run's ip/compensated or a rig's diagnostics. Messages go out serialised, exactly
-the bytes of the bag, in order of their header stamps (simulated time); those of one sample
-go out together. A bag without /clock gets one Clock per sample.
+with a recorded command (``--topics /rths/ip/command``). By default every topic of the loop
+the bag holds: the study's, and a compensated run's ip/compensated or a rig's diagnostics.
+Messages go out serialised, exactly the bytes of the bag, in order of their header stamps
+(simulated time); those of one sample go out together. A bag without /clock gets one Clock per sample.
 
     replay_node RUN [--rate R] [--topics T ...] [--wait-subscribers N]   (ROS_DOMAIN_ID from the environment)
 
@@ -235,7 +235,8 @@ def main(argv: list[str] | None = None) -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('run', type=Path)
     parser.add_argument('--rate', type=float, default=1.0, help='1: recorded pace; 0: as fast as possible')
-    parser.add_argument('--topics', nargs='*', help='absolute topic names (default: every topic of the loop the bag holds)')
+    parser.add_argument('--topics', nargs='*',
+                        help='absolute topic names (default: every topic of the loop the bag holds)')
     parser.add_argument('--wait-subscribers', type=int, default=0,
                         help='wait until each selected topic (all but /clock by default) has this many subscribers')
     parser.add_argument('--wait-timeout', type=float, default=60.0, help='seconds; 0: wait forever')
