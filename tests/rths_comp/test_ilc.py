@@ -91,3 +91,9 @@ def test_ilc_adds_its_correction_to_the_base_compensators_command(tmp_path):
     first = 2  # c(0) and c(1) are the same commands; later the actuator's motion (hence q_IP) differs
     assert np.array_equal(ilc.block('c_x')[:first], lead.block('c_x')[:first] + u[:first])
     assert not np.array_equal(ilc.block('c_x'), lead.block('c_x'))
+    params = scenario(*common, 'compensation.method=ilc', f'compensation.ilc.correction={path}')
+    sim = Simulation(params)
+    rows = sim.run()
+    assert np.array_equal(np.array([r[sim.topics.index('ip/compensated')] for r in rows]), ilc.block('c_x'))
+    declared = run_declared(params)
+    assert all([r[i] for r in rows] == declared.values[t] for i, t in enumerate(sim.topics))
