@@ -124,8 +124,9 @@ def cost(repeat: int) -> None:
               + ('' if method == 'none' else f'  (+{1e6 * extra:.2f} µs)'))
 
 
-ILC_PLANTS = (('npc', {}), ('no_npc', {}), ('npc', {'transfer.f_n': '12', 'transfer.zeta': '0.5'}),
-              ('npc', {'transfer.f_n': '8', 'transfer.zeta': '0.9', 'transfer.delay': '50'}))
+ILC_PLANTS: tuple[tuple[str, dict[str, str]], ...] = (
+    ('npc', {}), ('no_npc', {}), ('npc', {'transfer.f_n': '12', 'transfer.zeta': '0.5'}),
+    ('npc', {'transfer.f_n': '8', 'transfer.zeta': '0.9', 'transfer.delay': '50'}))
 """ILC's series: the nominal plant with NPC and without, two perturbed plants with NPC (delay 50 samples: 5 ms)."""
 
 
@@ -136,23 +137,23 @@ def ilc_series(trials: int) -> None:
         for base, plant in ILC_PLANTS:
             params = with_overrides(scenario(base), **plant, **{'compensation.method': 'ilc'})
             correction = np.zeros((params.run.exchanges, 3))
-            path, rows = '', []
+            path, rows, diverged = '', list[list[float]](), False
             for k in range(1, trials + 1):
                 run = simulate(with_overrides(params, **{'compensation.ilc.correction': repr(path)}))
                 if run.diverged:
-                    rows.append(None)
+                    diverged = True
                     break
                 e = run.block('q_ip_x') - run.block('q_ip_actual_x')
-                rows.append([f(e[:, i]) for i in (1, 0) for f in (lambda v: float(np.max(np.abs(v))),
-                                                                   lambda v: math.sqrt(float(np.mean(v * v))))])
+                rows.append([m for i in (1, 0) for m in (float(np.max(np.abs(e[:, i]))),
+                                                          math.sqrt(float(np.mean(e[:, i] * e[:, i]))))])
                 correction = next_correction(params, e, correction)
                 path = str(Path(folder) / f'u_{k + 1:02d}.npy')
                 save_correction(Path(path), correction)
             name = f'{base} {" ".join(f"{k}={v}" for k, v in plant.items()) or "nominal"}'
-            if rows[-1] is None:
-                print(f'  {name}: diverged in trial {len(rows)}')
+            if diverged:
+                print(f'  {name}: diverged in trial {len(rows) + 1}')
                 continue
-            ys = ' '.join(f'{1e3 * r[0]:.4f}/{1e3 * r[1]:.4f}' for r in rows if r is not None)
+            ys = ' '.join(f'{1e3 * r[0]:.4f}/{1e3 * r[1]:.4f}' for r in rows)
             first, last = rows[0], rows[-1]
             print(f'  {name}\n    y: {ys}\n    last in % of the first: peak y {100 * last[0] / first[0]:.1f} %, RMS y '
                   f'{100 * last[1] / first[1]:.1f} %, peak x {100 * last[2] / first[2]:.1f} %, RMS x '
