@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rths_bringup.cli_ilc import next_correction
+from rths_bringup.cli_ilc import identified, next_correction
 from rths_common import config
 from rths_common.paramfiles import with_overrides
 from rths_common.params import Parameters
@@ -147,6 +147,8 @@ def ilc_series(trials: int) -> None:
                 rows.append([m for i in (1, 0) for m in (float(np.max(np.abs(e[:, i]))),
                                                           math.sqrt(float(np.mean(e[:, i] * e[:, i]))))])
                 correction = next_correction(params, e, correction)
+                if params.compensation.ilc_identify:
+                    params = with_overrides(params, **identified(params, run.block('c_x'), run.block('q_ip_actual_x')))
                 path = str(Path(folder) / f'u_{k + 1:02d}.npy')
                 save_correction(Path(path), correction)
             name = f'{base} {" ".join(f"{k}={v}" for k, v in plant.items()) or "nominal"}'

@@ -79,6 +79,7 @@
       ilc:                      # iterative learning control over trials (MODEL.md 14)
         correction: ''          # a .npy of the correction per exchange (x, y, phi); '' none
         base: lead              # none | lead | inverse: the feedback compensator within each trial
+        identify: true          # fit the actuator's lag after each trial, for the next (model.*, lead.time)
         gain: [0.3, 0.3, 0.3]   # learning gain on the nominal lag's inverse of the error
         q_bandwidth: 40.0       # Hz, zero-phase Q-filter
         bound: [0.01, 0.01, 0.1]  # m, m, rad

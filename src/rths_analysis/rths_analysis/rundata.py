@@ -27,7 +27,7 @@ from rths_common.topics import DEFAULT_NAMESPACE
 Array = npt.NDArray[np.float64]
 NEEDED = (t.IP_COMMAND, t.IP_ACTUAL, t.WRENCH_MEASURED, t.WRENCH_FEEDBACK, t.NUM_STATE, t.EXP_STATE,
           t.CONTACT_HEEL, t.CONTACT_TOE)
-OPTIONAL = (t.NPC_DAMPING, t.NPC_RATIO)
+OPTIONAL = (t.NPC_DAMPING, t.NPC_RATIO, t.IP_COMPENSATED)
 
 
 def planar_pose(fields: Array) -> Array:
@@ -63,6 +63,8 @@ class RunData:
     """The cut (s, first and last sample kept) if only part of the run is taken (`cut`)."""
     params_note: str | None = None
     """Why a params.yaml beside the bag was not taken (it does not validate), if so."""
+    compensated: Array | None = None
+    """The command c the actuator got (ip/compensated, docs/MODEL.md §14), in a compensated run."""
 
     @property
     def dt(self) -> float:
@@ -165,7 +167,7 @@ def load_run(path: Path, namespace: str = DEFAULT_NAMESPACE, name: str | None = 
     def wrench(topic: t.Topic) -> Array:
         return planar_wrench(values(topic))  # type: ignore[arg-type]
 
-    damping, ratio = values(t.NPC_DAMPING), values(t.NPC_RATIO)
+    damping, ratio, compensated = values(t.NPC_DAMPING), values(t.NPC_RATIO), values(t.IP_COMPENSATED)
     params, params_note = _load_params(run)
     return RunData(
         name=name or _name(path, run), t=reference.astype(np.float64) * 1e-9,
@@ -173,4 +175,5 @@ def load_run(path: Path, namespace: str = DEFAULT_NAMESPACE, name: str | None = 
         f_npc=wrench(t.WRENCH_FEEDBACK), disc=pose(t.NUM_STATE), beam=pose(t.EXP_STATE),
         heel=wrench(t.CONTACT_HEEL)[:, :2], toe=wrench(t.CONTACT_TOE)[:, :2],
         damping=None if damping is None else planar_wrench(damping), power_ratio=ratio,
-        params=params, summary=summary, truncated=truncated, params_note=params_note)
+        params=params, summary=summary, truncated=truncated, params_note=params_note,
+        compensated=None if compensated is None else planar_pose(compensated))

@@ -26,7 +26,7 @@ from rths_common.errors import JobFolderError, ParameterError
 from rths_common.paramfiles import with_overrides
 from rths_common.params import DOFS, Parameters
 from rths_comp.compensation import comp_constants
-from rths_comp.ilc import learned, save_correction
+from rths_comp.ilc import identified_lag, lag_delay, learned, save_correction
 
 COLUMNS = ('trial', 'peak_dev_y_mm', 'peak_e_track_x_mm', 'peak_e_track_y_mm', 'peak_e_track_phi_mrad',
            'rms_e_track_x_mm', 'rms_e_track_y_mm', 'rms_e_track_phi_mrad')
@@ -63,6 +63,25 @@ def next_correction(params: Parameters, e: np.ndarray, last: np.ndarray) -> np.n
         columns.append(learned([float(v) for v in last[:, i]], [float(v) for v in e[:, i]], c.ilc_gain[i],
                                weights[1], weights[2], alpha, c.ilc_bound[i]))
     return np.array(columns, dtype=np.float64).T
+
+
+def identified(params: Parameters, command: np.ndarray, measured: np.ndarray) -> dict[str, str]:
+    """The next trial's compensation.model.* (and lead.time with the lead base) from this trial's c and q'_IP.
+
+    Per DoF the lag fitted to the command and the motion (`rths_comp.ilc.identified_lag`, rows per
+    exchange); a DoF that did not tell keeps its values.
+    """
+    c = params.compensation
+    f_n, zeta, delay = list(c.model_f_n), list(c.model_zeta), list(c.model_delay)
+    for i in range(3):
+        fit = identified_lag(command[:, i], measured[:, i], params.run.dt_exchange)
+        if fit is not None:
+            f_n[i], zeta[i], delay[i] = fit
+    changes = {'compensation.model.f_n': repr(f_n), 'compensation.model.zeta': repr(zeta),
+               'compensation.model.delay': repr(delay)}
+    if c.ilc_base == 'lead':
+        changes['compensation.lead.time'] = repr([lag_delay(*m) for m in zip(f_n, zeta, delay, strict=True)])
+    return changes
 
 
 def write_table(out: Path, rows: list[dict[str, float]]) -> None:
@@ -152,6 +171,15 @@ def ilc(scenario: str | None, params_files: tuple[Path, ...], overrides: tuple[s
                           markup=False, highlight=False)
             if k < trials:
                 correction = next_correction(trial_params, run.q_ip - run.q_ip_actual, correction)
+                if params.compensation.ilc_identify and run.compensated is not None:
+                    changes = identified(params, run.compensated, run.q_ip_actual)
+                    params = with_overrides(params, **changes)
+                    m = params.compensation
+                    console.print(f'{trial}: the actuator identified per DoF (x, y, φ): f_n '
+                                  f'{", ".join(f"{v:.4g}" for v in m.model_f_n)} Hz, ζ '
+                                  f'{", ".join(f"{v:.4g}" for v in m.model_zeta)}, delay '
+                                  f'{", ".join(f"{1e3 * v:.4g}" for v in m.model_delay)} ms: the next trial\'s model',
+                                  markup=False, highlight=False)
                 path = str((out / 'corrections' / f'{trial_names(trials)[k]}.npy').resolve())
                 save_correction(Path(path), correction)
         write_table(out, rows)

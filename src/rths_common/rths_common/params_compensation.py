@@ -40,6 +40,8 @@ class CompensationParams:
     ilc_base: Literal['none', 'lead', 'inverse'] = _p(
         '', "ilc: the feedback compensator within each trial that the learned correction adds to ('lead' or "
         "'inverse' with their own parameters; 'none': c = q_IP + u)", key='ilc.base')
+    ilc_identify: bool = _p('', "ilc: after each trial, fit the lag to its command and motion and use it for the next "
+                            "trial (compensation.model.*, and lead.time for the lead base)", key='ilc.identify')
     ilc_gain: Triple = _p('1', 'ilc: learning gain γ per DoF', 'non_negative', 'ilc.gain')
     ilc_q_bandwidth: float = _p('Hz', "ilc: the Q-filter's bandwidth (zero phase: forward, then backward)", 'positive',
                                 'ilc.q_bandwidth')

@@ -3,12 +3,14 @@
 Within a trial the correction u(j) per DoF is a fixed feedforward added to the base compensator's
 command (`compensate`: c = q_IP + y + u); between trials `learned` makes the next one from the last
 trial's tracking error e = q_IP − q'_IP (14.1): u_{k+1} = clamp(Q[u_k + γ·L e_k], ±bound), L the
-nominal lag's inverse by forward differences (14.2), Q a zero-phase first-order low-pass (14.3).
+nominal lag's inverse by forward differences (14.2), Q a zero-phase first-order low-pass (14.3);
+`identified_lag` fits the lag (f_n, ζ, delay) to a trial's command and motion (14.4), for the next.
 Pure functions of floats; the files are .npy arrays of shape (exchanges, 3), read and written here only.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -82,3 +84,45 @@ def learned(u: Sequence[float], error: Sequence[float], gain: float, a_1: float,
     out = [-bound if v < -bound else bound if v > bound else v for v in filtered]
     out[0] = 0.0
     return out
+
+
+IDENTIFY_MAX_DELAY = 0.05
+"""s: the longest pure delay `identified_lag` tries (the issue's perturbed plants have up to 5 ms)."""
+
+
+def identified_lag(command: np.ndarray, measured: np.ndarray, t_x: float) -> tuple[float, float, float] | None:
+    """(f_n, ζ, delay in s) of the lag that best maps one DoF's command c to its motion x over a trial (14.4).
+
+    The forward-Euler lag of §7 at T_x with a delay of n exchanges:
+    x_{k+2} − 2x_{k+1} + x_k = b·(c_{k−n} − x_k) − a·(x_{k+1} − x_k), b = ω²T_x², a = 2ζω·T_x;
+    (b, a) by least squares for each n up to `IDENTIFY_MAX_DELAY`, the n of the least residual.
+    The 2×2 normal equations are written out (no linear-algebra library); sums are numpy's, over
+    whole arrays in a fixed order. None where the DoF did not move enough to tell (or the fit is
+    not a damped lag). Exact at N = 1; at N > 1 the lag runs between exchanges and the fit is the
+    nearest lag at T_x.
+    """
+    x, c = np.asarray(measured, dtype=np.float64), np.asarray(command, dtype=np.float64)
+    best: tuple[float, int, float, float] | None = None
+    for n in range(min(round(IDENTIFY_MAX_DELAY / t_x), len(x) - 3) + 1):
+        y = x[n + 2:] - 2.0 * x[n + 1:-1] + x[n:-2]
+        p_b = c[:len(c) - n - 2] - x[n:-2]
+        p_a = x[n:-2] - x[n + 1:-1]
+        s_bb, s_ba, s_aa = float(np.sum(p_b * p_b)), float(np.sum(p_b * p_a)), float(np.sum(p_a * p_a))
+        r_b, r_a = float(np.sum(p_b * y)), float(np.sum(p_a * y))
+        det = s_bb * s_aa - s_ba * s_ba
+        if not det > 0.0:
+            continue
+        b, a = (r_b * s_aa - r_a * s_ba) / det, (s_bb * r_a - s_ba * r_b) / det
+        residual = float(np.sum(y * y)) - (b * r_b + a * r_a)
+        if b > 0.0 and a >= 0.0 and (best is None or residual < best[0]):
+            best = (residual, n, b, a)
+    if best is None:
+        return None
+    _, n, b, a = best
+    omega = math.sqrt(b) / t_x
+    return omega / (2.0 * math.pi), a / (2.0 * omega * t_x), n * t_x
+
+
+def lag_delay(f_n: float, zeta: float, delay: float) -> float:
+    """The lag's delay at low frequency, 2ζ/ω + τ (14.5): the lead time `lead` needs to make up for it."""
+    return 2.0 * zeta / (2.0 * math.pi * f_n) + delay
