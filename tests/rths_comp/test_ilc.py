@@ -97,3 +97,23 @@ def test_ilc_adds_its_correction_to_the_base_compensators_command(tmp_path):
     assert np.array_equal(np.array([r[sim.topics.index('ip/compensated')] for r in rows]), ilc.block('c_x'))
     declared = run_declared(params)
     assert all([r[i] for r in rows] == declared.values[t] for i, t in enumerate(sim.topics))
+
+
+@pytest.mark.parametrize(('f_n', 'zeta', 'delay'), [(8.0, 0.9, 50), (12.0, 0.5, 0), (10.0, 0.7, 3)])
+def test_the_lag_is_identified_from_a_trials_command_and_motion(f_n, zeta, delay):
+    """The forward-Euler lag of MODEL.md §7 behind a delay of n samples: (14.4) finds it, to rounding."""
+    from rths_comp.ilc import identified_lag
+    from rths_transfer.actuator import lag_constants, lag_step
+
+    dt = 1e-4
+    t = np.arange(20001) * dt
+    command = 1e-3 * np.sin(2 * np.pi * 0.5 * t) + 2e-4 * np.sin(2 * np.pi * 7 * t)
+    k, q, v, motion = lag_constants(f_n, zeta), 0.0, 0.0, []
+    for j in range(len(command)):
+        motion.append(q)
+        q, v = lag_step(q, v, float(command[max(j - delay, 0)]), k, dt)
+    fit = identified_lag(command, np.array(motion), dt)
+    assert fit is not None
+    assert fit[0] == pytest.approx(f_n, rel=1e-9) and fit[1] == pytest.approx(zeta, rel=1e-9)
+    assert fit[2] == pytest.approx(delay * dt, abs=1e-12)
+    assert identified_lag(np.zeros(100), np.zeros(100), dt) is None  # a DoF that did not move tells nothing
