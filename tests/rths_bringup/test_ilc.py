@@ -56,6 +56,18 @@ def test_ilc_runs_its_trials_as_run_folders_and_learns_from_each(tmp_path):
     assert again.returncode == 2 and 'overwrite' in again.stderr + again.stdout
 
 
+def test_on_an_actuator_with_a_delay_the_reference_has_none_and_the_next_trial_knows_it(tmp_path):
+    out = tmp_path / 'ilc'
+    done = rths('ilc', '-s', 'npc', '--trials', '2', '-o', str(out), '--set', 'run.t_stop=0.3', '--set',
+                'transfer.delay=20')
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert json.loads((out / 'reference' / 'summary.json').read_text())['status'] == 'finished'
+    assert load([out / 'reference' / 'params.yaml']).transfer.delay == (0, 0, 0)  # the ideal loop: no delay
+    second = load([out / 'trial_02' / 'params.yaml']).compensation
+    assert second.model_delay == pytest.approx((20e-4,) * 3, abs=1e-12)  # 20 samples, identified from trial_01
+    assert second.model_f_n == pytest.approx((10.0,) * 3, rel=1e-6)
+
+
 def test_trial_folders_sort_in_trial_order_however_many():
     from rths_bringup.cli_ilc import trial_names
 

@@ -3,7 +3,7 @@
 Each trial is a run folder of its own (``trial_01`` … in trial order, each with its bag), run in
 process with ``compensation.method=ilc`` and the correction learned from the trial before
 (``corrections/trial_NN.npy``, `rths_comp.ilc.learned`); ``reference`` is the run through the
-ideal transfer system without NPC, which fidelity is measured against. ``ilc.csv`` and ``ilc.md``
+ideal transfer system without delay and without NPC, which fidelity is measured against. ``ilc.csv`` and ``ilc.md``
 hold the error per trial, ``ilc.png`` draws it.
 """
 
@@ -135,8 +135,8 @@ def ilc(scenario: str | None, params_files: tuple[Path, ...], overrides: tuple[s
     """Iterative learning control: repeated trials, each a run folder, the correction learned from the last."""
     params, files = resolve_parameters(scenario, params_files, (*overrides, 'compensation.method=ilc'), config_dir)
     try:
-        reference_params = with_overrides(params, **{'transfer.mode': 'ideal', 'npc.enabled': 'false',
-                                                     'compensation.method': 'none'})
+        reference_params = with_overrides(params, **{'transfer.mode': 'ideal', 'transfer.delay': '0',
+                                                     'npc.enabled': 'false', 'compensation.method': 'none'})
     except ParameterError as err:
         raise UsageFailure(str(err)) from err
     try:
