@@ -1,12 +1,20 @@
-"""Tracking compensation before the actuator, per DoF (docs/MODEL.md §14): inverse, lead, ATS."""
+"""Tracking compensation before the actuator, per DoF (docs/MODEL.md §14): inverse, lead, ATS, ILC."""
 
 from __future__ import annotations
 
 from rths_comp.compensation import METHODS, cholesky_solve3, comp_constants, comp_start, compensate, identify
 from rths_comp.compensator import Compensator, constants_of
 from rths_comp.errors import CorrectionFileError
-from rths_comp.ilc import learned, load_correction, save_correction, zero_phase_lowpass
+from rths_comp.ilc import (
+    identified_lag,
+    lag_delay,
+    learned,
+    load_correction,
+    model_inverse,
+    save_correction,
+    zero_phase_lowpass,
+)
 
 __all__ = ['METHODS', 'Compensator', 'CorrectionFileError', 'cholesky_solve3', 'comp_constants', 'comp_start',
-           'compensate', 'constants_of', 'identify', 'learned', 'load_correction', 'save_correction',
-           'zero_phase_lowpass']
+           'compensate', 'constants_of', 'identified_lag', 'identify', 'lag_delay', 'learned', 'load_correction',
+           'model_inverse', 'save_correction', 'zero_phase_lowpass']
