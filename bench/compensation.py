@@ -8,13 +8,17 @@ Prints, each measured in this one run:
    ±30 %, delay 0–5 ms, uniform), each method with and without NPC: stable plants, the median and
    the worst peak y deviation, and the median ratio to NPC alone on the same plant;
 3. what the compensator costs per exchange inside the transfer block (the scalar engine's CPU
-   time with it less without, interleaved, best of --repeat).
+   time with it less without, interleaved, best of --repeat);
+4. ILC over --trials trials (the law of `rths ilc`, each trial a fast run): with NPC and without
+   on the nominal plant, with NPC on two perturbed ones; per trial the peak and RMS tracking
+   error in y and x, and the last trial's in % of the first's.
 
 Targets (issue 20): nominal ``inverse`` without NPC stable with peak y deviation ≤ 0.01 mm; over
 the perturbed plants at least one method stable on 20/20 with NPC, its median peak y deviation
-≤ 30 % of NPC alone (goal ≤ 10 %).
+≤ 30 % of NPC alone (goal ≤ 10 %); ILC on the nominal plant with NPC: the last of 10 trials' peak y
+tracking error ≤ 10 % of the first's.
 
-    .venv/bin/python bench/compensation.py [--plants 20] [--seed 20] [--repeat 3]
+    .venv/bin/python bench/compensation.py [--plants 20] [--seed 20] [--repeat 3] [--trials 10]
 """
 
 from __future__ import annotations
@@ -22,7 +26,9 @@ from __future__ import annotations
 import argparse
 import random
 import statistics
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -31,6 +37,7 @@ from rths_common.paramfiles import with_overrides
 from rths_common.params import Parameters
 from rths_engine.engine import Simulation
 from rths_engine.fast import simulate
+from rths_study.ilc_trials import run_trials
 
 METHODS = ('none', 'inverse', 'lead', 'ats')
 Plant = dict[str, str]
@@ -115,18 +122,46 @@ def cost(repeat: int) -> None:
               + ('' if method == 'none' else f'  (+{1e6 * extra:.2f} µs)'))
 
 
+ILC_PLANTS: tuple[tuple[str, dict[str, str]], ...] = (
+    ('npc', {}), ('no_npc', {}), ('npc', {'transfer.f_n': '12', 'transfer.zeta': '0.5'}),
+    ('npc', {'transfer.f_n': '8', 'transfer.zeta': '0.9', 'transfer.delay': '50'}))
+"""ILC's series: the nominal plant with NPC and without, two perturbed plants with NPC (delay 50 samples: 5 ms)."""
+
+
+def ilc_series(trials: int) -> None:
+    """`rths ilc`'s law (`run_trials`) over ``trials`` fast runs per plant: the error per trial, the last against the first."""
+    print(f'\nILC over {trials} trials (compensation.ilc.* defaults), peak / RMS tracking error (mm) per trial:')
+    with tempfile.TemporaryDirectory() as folder:
+        for n, (base, plant) in enumerate(ILC_PLANTS):
+            rows = run_trials(with_overrides(scenario(base), **plant), trials, Path(folder) / str(n))
+            name = f'{base} {" ".join(f"{k}={v}" for k, v in plant.items()) or "nominal"}'
+            if rows[-1]['diverged']:
+                print(f'  {name}: diverged in trial {len(rows)}')
+                continue
+            ys = ' '.join(f'{r["peak_e_track_y_mm"]:.4f}/{r["rms_e_track_y_mm"]:.4f}' for r in rows)
+            first, last = rows[0], rows[-1]
+            print(f'  {name}\n    y: {ys}\n    last in % of the first: ' + ', '.join(
+                f'{what} {dof} {100 * last[f"{what}_e_track_{dof}_mm"] / first[f"{what}_e_track_{dof}_mm"]:.1f} %'
+                for dof in ('y', 'x') for what in ('peak', 'rms')))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--plants', type=int, default=20)
     parser.add_argument('--seed', type=int, default=20)
     parser.add_argument('--repeat', type=int, default=3)
+    parser.add_argument('--trials', type=int, default=10, help="ILC's trials per plant (0: no ILC series)")
+    parser.add_argument('--only-ilc', action='store_true', help='the ILC series alone')
     options = parser.parse_args()
     start = time.perf_counter()
     reference = simulate(scenario('reference')).column('y_num')
     print(f'(fast engine compiled and the reference run in {time.perf_counter() - start:.1f} s)')
-    nominal(reference)
-    monte_carlo(options.plants, options.seed, reference)
-    cost(options.repeat)
+    if not options.only_ilc:
+        nominal(reference)
+        monte_carlo(options.plants, options.seed, reference)
+        cost(options.repeat)
+    if options.trials:
+        ilc_series(options.trials)
     print(f'\n{time.perf_counter() - start:.0f} s in all')
 
 

@@ -3,7 +3,7 @@
 Each trial is a run folder of its own (``trial_01`` … in trial order, each with its bag), run in
 process with ``compensation.method=ilc`` and the correction learned from the trial before
 (``corrections/trial_NN.npy``, `rths_comp.ilc.learned`); ``reference`` is the run through the
-ideal transfer system without NPC, which fidelity is measured against. ``ilc.csv`` and ``ilc.md``
+ideal transfer system without delay and without NPC, which fidelity is measured against. ``ilc.csv`` and ``ilc.md``
 hold the error per trial, ``ilc.png`` draws it.
 """
 
@@ -25,7 +25,7 @@ from rths_common.errors import JobFolderError, ParameterError
 from rths_common.paramfiles import with_overrides
 from rths_common.params import Parameters
 from rths_comp.ilc import save_correction
-from rths_study.ilc_trials import COLUMNS, trial_errors
+from rths_study.ilc_trials import COLUMNS, identified, trial_errors
 from rths_study.ilc_trials import next_correction as learned_correction
 
 
@@ -40,9 +40,10 @@ def errors_of(run: RunData, reference: RunData) -> dict[str, float]:
     return trial_errors(run.q_ip, run.q_ip_actual, run.disc[:, 1], reference.disc[:, 1])
 
 
-def next_correction(params: Parameters, run: RunData, last: np.ndarray) -> np.ndarray:
-    """u_{k+1} per DoF from trial k's tracking error (`rths_study.ilc_trials.next_correction`)."""
-    return learned_correction(params, run.q_ip - run.q_ip_actual, last)
+def next_correction(params: Parameters, e: np.ndarray, last: np.ndarray) -> np.ndarray:
+    """u_{k+1} per DoF from trial k's tracking error e = q_IP − q'_IP (`rths_study.ilc_trials.next_correction`)."""
+    return learned_correction(params, e, last)
+
 
 
 def write_table(out: Path, rows: list[dict[str, float]]) -> None:
@@ -54,9 +55,16 @@ def write_table(out: Path, rows: list[dict[str, float]]) -> None:
     lines = ['| ' + ' | '.join(COLUMNS) + ' |', '|' + '---|' * len(COLUMNS)]
     lines += ['| ' + ' | '.join(f'{row[c]:.4g}' if c != 'trial' else str(int(row[c])) for c in COLUMNS) + ' |'
               for row in rows]
-    first, last = rows[0]['peak_e_track_y_mm'], rows[-1]['peak_e_track_y_mm']
-    lines += ['', f'Peak y tracking error of the last trial: {100 * last / first:.1f} % of the first\'s.']
+    lines += ['', "The last trial's tracking error in % of the first's: " + ', '.join(
+        f'{what} {dof} {ratio(rows, f"{what}_e_track_{dof}_mm")}' for what in ('peak', 'rms') for dof in ('y', 'x'))
+        + '.']
     (out / 'ilc.md').write_text('# ILC, error per trial\n\n' + '\n'.join(lines) + '\n', encoding='utf-8')
+
+
+def ratio(rows: list[dict[str, float]], key: str) -> str:
+    """The last row's ``key`` in % of the first's ('-' where the first is 0)."""
+    first, last = rows[0][key], rows[-1][key]
+    return f'{100 * last / first:.1f} %' if first else '-'
 
 
 def draw(out: Path, rows: list[dict[str, float]]) -> None:
@@ -89,8 +97,8 @@ def ilc(scenario: str | None, params_files: tuple[Path, ...], overrides: tuple[s
     """Iterative learning control: repeated trials, each a run folder, the correction learned from the last."""
     params, files = resolve_parameters(scenario, params_files, (*overrides, 'compensation.method=ilc'), config_dir)
     try:
-        reference_params = with_overrides(params, **{'transfer.mode': 'ideal', 'npc.enabled': 'false',
-                                                     'compensation.method': 'none'})
+        reference_params = with_overrides(params, **{'transfer.mode': 'ideal', 'transfer.delay': '0',
+                                                     'npc.enabled': 'false', 'compensation.method': 'none'})
     except ParameterError as err:
         raise UsageFailure(str(err)) from err
     try:
@@ -124,7 +132,16 @@ def ilc(scenario: str | None, params_files: tuple[Path, ...], overrides: tuple[s
                           f'{rows[-1]["peak_e_track_y_mm"]:.4f} mm, RMS {rows[-1]["rms_e_track_y_mm"]:.4f} mm',
                           markup=False, highlight=False)
             if k < trials:
-                correction = next_correction(trial_params, run, correction)
+                correction = next_correction(trial_params, run.q_ip - run.q_ip_actual, correction)
+                if params.compensation.ilc_identify and run.compensated is not None:
+                    changes = identified(params, run.compensated, run.q_ip_actual)
+                    params = with_overrides(params, **changes)
+                    m = params.compensation
+                    console.print(f'{trial}: the actuator identified per DoF (x, y, φ): f_n '
+                                  f'{", ".join(f"{v:.4g}" for v in m.model_f_n)} Hz, ζ '
+                                  f'{", ".join(f"{v:.4g}" for v in m.model_zeta)}, delay '
+                                  f'{", ".join(f"{1e3 * v:.4g}" for v in m.model_delay)} ms: the next trial\'s model',
+                                  markup=False, highlight=False)
                 path = str((out / 'corrections' / f'{trial_names(trials)[k]}.npy').resolve())
                 save_correction(Path(path), correction)
         write_table(out, rows)

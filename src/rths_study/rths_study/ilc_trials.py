@@ -2,7 +2,8 @@
 
 `rths ilc` runs each trial into a run folder with its bag; the report's section runs the same
 trials on the fast engine: the same correction from the same error (`next_correction`, with
-`rths_comp.ilc.learned`) and the same row per trial (`trial_errors`), written once here for both.
+`rths_comp.ilc.learned`), the same actuator identified between trials (`identified`) and the same
+row per trial (`trial_errors`), written once here for both.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ import numpy as np
 
 from rths_common.paramfiles import with_overrides
 from rths_common.params import DOFS, Parameters
-from rths_comp.ilc import learned, save_correction
+from rths_comp.compensation import comp_constants
+from rths_comp.ilc import identified_lag, lag_delay, learned, save_correction
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -24,7 +26,7 @@ Array = np.ndarray[Any, np.dtype[np.float64]]
 COLUMNS = ('trial', 'peak_dev_y_mm', 'peak_e_track_x_mm', 'peak_e_track_y_mm', 'peak_e_track_phi_mrad',
            'rms_e_track_x_mm', 'rms_e_track_y_mm', 'rms_e_track_phi_mrad')
 """A trial's row: the disc's peak y deviation from the reference first (fidelity), the tracking error beside."""
-REFERENCE = {'transfer.mode': 'ideal', 'npc.enabled': 'false', 'compensation.method': 'none'}
+REFERENCE = {'transfer.mode': 'ideal', 'transfer.delay': '0', 'npc.enabled': 'false', 'compensation.method': 'none'}
 """The series' reference run, as `rths ilc`'s: the ideal transfer system without NPC (fidelity is measured to it)."""
 
 
@@ -45,12 +47,36 @@ def trial_errors(q_ip: Array, q_ip_actual: Array, disc_y: Array, disc_y_referenc
 
 
 def next_correction(params: Parameters, e: Array, last: Array) -> Array:
-    """u_{k+1} per DoF from trial k's tracking error e = q_IP − q'_IP (exchanges, 3), the run's ILC parameters."""
+    """u_{k+1} per DoF from trial k's tracking error e = q_IP − q'_IP (rows per exchange; `rths_comp.ilc.learned`)."""
     c, t_x = params.compensation, params.run.dt_exchange
     alpha = min(1.0, 2.0 * math.pi * c.ilc_q_bandwidth * t_x)
-    columns = [learned([float(v) for v in last[:, i]], [float(v) for v in e[:, i]], c.ilc_gain[i],
-                       round(c.ilc_shift[i] / t_x), alpha, c.ilc_bound[i]) for i in range(3)]
+    columns = []
+    for i in range(3):  # L's weights are the nominal inverse's (compensation.model.*), whatever the base
+        weights = comp_constants('inverse', c.model_f_n[i], c.model_zeta[i], c.model_delay[i], c.bandwidth[i],
+                                 c.lead_time[i], c.lead_order, c.ats_window, c.ats_warmup, c.ats_regularization,
+                                 c.ats_a0_min, c.ats_a0_max, c.ats_a1_max, c.ats_a2_max, t_x, i == 2)
+        columns.append(learned([float(v) for v in last[:, i]], [float(v) for v in e[:, i]], c.ilc_gain[i],
+                               weights[1], weights[2], alpha, c.ilc_bound[i]))
     return np.array(columns, dtype=np.float64).T
+
+
+def identified(params: Parameters, command: Array, measured: Array) -> dict[str, str]:
+    """The next trial's compensation.model.* (and lead.time with the lead base) from this trial's c and q'_IP.
+
+    Per DoF the lag fitted to the command and the motion (`rths_comp.ilc.identified_lag`, rows per
+    exchange); a DoF that did not tell keeps its values.
+    """
+    c = params.compensation
+    f_n, zeta, delay = list(c.model_f_n), list(c.model_zeta), list(c.model_delay)
+    for i in range(3):
+        fit = identified_lag(command[:, i], measured[:, i], params.run.dt_exchange)
+        if fit is not None:
+            f_n[i], zeta[i], delay[i] = fit
+    changes = {'compensation.model.f_n': repr(f_n), 'compensation.model.zeta': repr(zeta),
+               'compensation.model.delay': repr(delay)}
+    if c.ilc_base == 'lead':
+        changes['compensation.lead.time'] = repr([lag_delay(*m) for m in zip(f_n, zeta, delay, strict=True)])
+    return changes
 
 
 def run_trials(params: Parameters, trials: int, folder: Path,
@@ -81,5 +107,6 @@ def run_trials(params: Parameters, trials: int, folder: Path,
         correction = next_correction(params, q_ip - q_act, correction)
         path = folder / f'trial_{k + 1:0{width}d}.npy'
         save_correction(path, correction)
-        params = with_overrides(params, **{'compensation.ilc.correction': repr(str(path.resolve()))})
+        changes = identified(params, run.block('c_x'), q_act) if params.compensation.ilc_identify else {}
+        params = with_overrides(params, **changes, **{'compensation.ilc.correction': repr(str(path.resolve()))})
     return rows
