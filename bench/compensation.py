@@ -129,7 +129,7 @@ ILC_PLANTS: tuple[tuple[str, dict[str, str]], ...] = (
 
 
 def ilc_series(trials: int) -> None:
-    """`rths ilc`'s law (`run_trials`) over ``trials`` fast runs per plant: the error per trial, the last against the first."""
+    """ILC's series (`run_trials`, as `rths ilc`): the error per trial, the last against the first."""
     print(f'\nILC over {trials} trials (compensation.ilc.* defaults), peak / RMS tracking error (mm) per trial:')
     with tempfile.TemporaryDirectory() as folder:
         for n, (base, plant) in enumerate(ILC_PLANTS):
