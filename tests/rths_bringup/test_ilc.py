@@ -54,11 +54,11 @@ def test_ilc_runs_its_trials_as_run_folders_and_learns_from_each(tmp_path):
     assert list(rows[0])[:2] == ['trial', 'peak_dev_y_mm']  # fidelity leads the table
     assert (out / 'ilc.png').stat().st_size > 0 and '% of the first' in (out / 'ilc.md').read_text()
     # the report's ILC (rths_study.ilc_trials, the fast engine, no bags) computes the same trials
-    fast = run_trials(scenario('high_damping', 'run.t_stop=0.5', 'compensation.method=ilc'), 3, tmp_path / 'fast')
+    fast = run_trials(scenario('high_damping', 'run.t_stop=0.5', 'compensation.method=ilc'), 4, tmp_path / 'fast')
     for row, mine in zip(rows, fast, strict=True):
         assert not mine['diverged']
         for key, value in row.items():
-            # the same arithmetic; φ read back from the bag's pose differs in the last digits
+            # the same arithmetic on the same numbers (the fast trials read φ as the bag holds it)
             assert float(value) == pytest.approx(mine[key], rel=1e-12), (row['trial'], key)
     again = rths('ilc', '-s', 'high_damping', '--trials', '1', '-o', str(out), '--set', 'run.t_stop=0.5')
     assert again.returncode == 2 and 'overwrite' in again.stderr + again.stdout

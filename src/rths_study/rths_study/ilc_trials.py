@@ -79,6 +79,18 @@ def identified(params: Parameters, command: Array, measured: Array) -> dict[str,
     return changes
 
 
+def as_recorded(poses: Array) -> Array:
+    """(x, y, φ) rows as `rths ilc` reads them from its bags: φ through a Pose's quaternion and back.
+
+    The encoder's math.sin, math.cos of φ/2 (rths_common.planar) and the reader's 2·arctan2
+    (rths_analysis.rundata): the learning and the identification then see the same numbers either way.
+    """
+    half = [0.5 * float(v) for v in poses[:, 2]]
+    q_z = np.array([math.sin(h) for h in half])
+    q_w = np.array([math.cos(h) for h in half])
+    return np.column_stack([poses[:, 0], poses[:, 1], 2.0 * np.arctan2(q_z, q_w)])
+
+
 def run_trials(params: Parameters, trials: int, folder: Path,
                say: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
     """``trials`` trials of ``compensation.method=ilc`` on the fast engine, each learning from the one before.
@@ -96,7 +108,7 @@ def run_trials(params: Parameters, trials: int, folder: Path,
     rows: list[dict[str, Any]] = []
     for k in range(1, trials + 1):
         run = simulate_loop(params)
-        q_ip, q_act = run.block('q_ip_x'), run.block('q_ip_actual_x')
+        q_ip, q_act = as_recorded(run.block('q_ip_x')), as_recorded(run.block('q_ip_actual_x'))
         rows.append({'trial': k, **trial_errors(q_ip, q_act, run.column('y_num'), reference.column('y_num')),
                      'diverged': run.diverged})
         if say:
@@ -107,6 +119,6 @@ def run_trials(params: Parameters, trials: int, folder: Path,
         correction = next_correction(params, q_ip - q_act, correction)
         path = folder / f'trial_{k + 1:0{width}d}.npy'
         save_correction(path, correction)
-        changes = identified(params, run.block('c_x'), q_act) if params.compensation.ilc_identify else {}
+        changes = identified(params, as_recorded(run.block('c_x')), q_act) if params.compensation.ilc_identify else {}
         params = with_overrides(params, **changes, **{'compensation.ilc.correction': repr(str(path.resolve()))})
     return rows
