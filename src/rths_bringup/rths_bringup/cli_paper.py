@@ -187,10 +187,12 @@ def _run_platform(job: jobs.Job, on_platform: Sequence[platform_study.PlatformRu
     if not on_platform:
         return {}
     console.print(f'[bold]on the Stewart platform[/] (in process, {len(on_platform)} runs, '
-                  f'{min(len(on_platform), os.cpu_count() or 1)} at a time)')
-    try:
+                  f'{min(len(on_platform), os.cpu_count() or 1)} at a time; the compiled rig engine where it gives '
+                  'the whole run)')
+    first = sorted(on_platform, key=lambda run: not run.supervised)  # the scalar engine's (supervisor on) under way
+    try:  # while the others go through the compiled engine
         done = simulate_in_parallel({run.label: (*resolved[run.label], run.scenario, overrides[run.label],
-                                                 job.folder / run.folder) for run in on_platform}, storage)
+                                                 job.folder / run.folder) for run in first}, storage, fast=True)
     except KeyboardInterrupt:
         _stop(job, 'stopped by SIGINT on the platform', 130)
     stopped = next((s for s in done.values() if s.status == 'interrupted'), None)

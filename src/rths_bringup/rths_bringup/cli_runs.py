@@ -117,15 +117,23 @@ def where_summary_went(summary_at: Path | None, out: Path) -> None:
 
 def simulate_one(params: Parameters, files: list[Path], scenario: str, overrides: list[str], out: Path,
                  storage: str, overwrite: bool, quiet: bool = False,
-                 stop_asked: Callable[[], bool] | None = None, space_check: bool = True) -> Summary:
-    """One in-process run with progress on the terminal (none when ``quiet``), and the line it ends with."""
+                 stop_asked: Callable[[], bool] | None = None, space_check: bool = True, fast: bool = False) -> Summary:
+    """One in-process run with progress on the terminal (none when ``quiet``), and the line it ends with.
+
+    With ``fast``, a run the compiled rig engine gives whole is written from it (`runs_fast`: the same folder).
+    """
     fresh_run_dir(out, overwrite, params, storage, distributed=False, space_check=space_check)
-    bar = contextlib.nullcontext(None) if quiet else sample_progress(scenario, params.run.exchanges,
-                                                                       params.run.dt_exchange)
+    from rths_bringup.runs_fast import simulate_fast  # noqa: PLC0415 - numba loads slowly: only where it runs
+
+    given = simulate_fast(params, out, scenario=scenario, storage=storage,  # type: ignore[arg-type]
+                          parameter_files=[str(f) for f in files], overrides=overrides,
+                          stop_asked=stop_asked) if fast else None
+    bar = contextlib.nullcontext(None) if quiet or given else sample_progress(scenario, params.run.exchanges,
+                                                                                params.run.dt_exchange)
     with bar as progress:
-        summary = simulate(params, out, scenario=scenario, storage=storage,  # type: ignore[arg-type]
-                           parameter_files=[str(f) for f in files], overrides=overrides, progress=progress,
-                           stop_asked=stop_asked)
+        summary = given or simulate(params, out, scenario=scenario, storage=storage,  # type: ignore[arg-type]
+                                    parameter_files=[str(f) for f in files], overrides=overrides,
+                                    progress=progress, stop_asked=stop_asked)
     with contextlib.suppress(OSError):  # a folder that takes no more writes keeps its marker as it was
         jobs.finish(out, summary.reason if summary.status in PARTIAL_STATUSES else None)
     _report(summary, out)
@@ -142,15 +150,17 @@ def _worker_started(stop: StopEvent) -> None:
 
 
 def _simulate_quietly(params: Parameters, files: list[Path], scenario: str, overrides: list[str], out: Path,
-                      storage: str) -> Summary:
+                      storage: str, fast: bool) -> Summary:
     """`simulate_one` in a worker process: no progress bar, the parent's event asks it to stop."""
     return simulate_one(params, files, scenario, overrides, out, storage, True, quiet=True,
-                        stop_asked=_STOP_ASKED[0].is_set if _STOP_ASKED else None)
+                        stop_asked=_STOP_ASKED[0].is_set if _STOP_ASKED else None, fast=fast)
 
 
 def simulate_in_parallel(runs: dict[str, tuple[Parameters, list[Path], str, list[str], Path]],
-                         storage: str) -> dict[str, Summary]:
+                         storage: str, fast: bool = False) -> dict[str, Summary]:
     """Independent in-process runs (label → parameters, files, scenario, overrides, folder), one per CPU at once.
+
+    With ``fast``, each run the compiled rig engine gives whole is written from it (`simulate_one`).
 
     Each in a fresh (spawned) process, so that none inherits another's state. A run is handed
     out only when a process is free, so that a Ctrl-C or SIGTERM starts no other: the runs under
@@ -169,7 +179,7 @@ def simulate_in_parallel(runs: dict[str, tuple[Parameters, list[Path], str, list
             while todo or running:
                 while todo and len(running) < workers:
                     label, job = todo.pop(0)
-                    running[pool.submit(_simulate_quietly, *job, storage)] = label
+                    running[pool.submit(_simulate_quietly, *job, storage, fast)] = label
                 finished, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in finished:
                     done[running.pop(future)] = future.result()

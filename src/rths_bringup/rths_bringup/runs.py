@@ -237,7 +237,7 @@ def _run(params: Parameters, sim: Simulation, out: Path, stop: StopRequest, prog
     except KeyboardInterrupt:
         status, reason = 'interrupted', 'interrupted'
     except OSError as err:  # the bag: a full disk, the folder removed, a read-only file system
-        reason = f'{WriteError(out / BAG_DIR, err)} after {sim.samples} samples; {_left_of(out)}'
+        reason = f'{WriteError(out / BAG_DIR, err)} after {sim.samples} samples; {left_of(out)}'
     except RthsError as err:  # anything else of ours that refused on the way: named, the summary written
         reason = f'{type(err).__name__}: {err}'
     except Exception as err:
@@ -252,7 +252,7 @@ def _run(params: Parameters, sim: Simulation, out: Path, stop: StopRequest, prog
     return summary
 
 
-def _left_of(out: Path) -> str:
+def left_of(out: Path) -> str:
     """After a write error: the bag as far as it got where it reads back, else nothing (it is removed)."""
     bag = out / BAG_DIR
     try:
