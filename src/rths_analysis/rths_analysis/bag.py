@@ -27,6 +27,7 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StorageP
 from rosbags.typesys import Stores, get_typestore
 
 from rths_analysis.errors import BagError
+from rths_analysis.mcap_rows import write_rows
 from rths_common import cdr
 from rths_common.planar import pose_to_fields, wrench_to_fields
 from rths_common.topics import CLOCK, DEFAULT_NAMESPACE, POSE, TOPICS, VECTOR, WRENCH, Topic
@@ -116,6 +117,9 @@ def write_samples(bag: BagWriter, first: int, dt_ns: int, frame_id: str,
         layout = cdr.StampedLayout(frame_id, cdr.DOUBLES[topic.msgtype])
         blobs.append((topic.name, layout.encode_many(stamps, fields_of(topic.msgtype, planar[topic.name])),
                       layout.size))
+    if write_rows(bag, [name for name, _, _ in blobs], stamps, [blob for _, blob, _ in blobs],
+                  [size for _, _, size in blobs]):
+        return
     views = [(name, memoryview(blob), size) for name, blob, size in blobs]
     for i, stamp in enumerate(stamps.tolist()):
         for name, view, size in views:

@@ -1,0 +1,114 @@
+"""Rows of fixed-size messages into an MCAP bag at once: the very bytes rosbags' writer makes of them one by one.
+
+A run's bag holds 440 000–840 000 messages; rosbags' MCAP writer takes some 25–50 µs of Python
+for each (records built in BytesIO, one integer at a time), which made writing a platform run's
+bag take 20–30 s where its kernel takes 0.2 s. Here the records of many rows are laid out with
+numpy in one buffer and handed to the writer's open chunk a chunk at a time, with the message
+index, times and counts rosbags keeps: chunks close after the same message (the first that
+takes the chunk beyond 1 MiB) and are closed, compressed and indexed by rosbags itself, so the
+file is byte for byte the one `BagWriter.write` message by message makes (tests/rths_analysis/
+test_mcap_rows.py; the pinned digests of the study's bags).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+from rosbags.rosbag2 import CompressionMode
+
+if TYPE_CHECKING:
+    from rths_analysis.bag import BagWriter
+
+MESSAGE_OP = 0x05
+HEADER = 1 + 8 + 2 + 4 + 8 + 8
+"""A message record before its data: opcode, record length, channel id, sequence, log and publish time."""
+CHUNK_LIMIT = 2**20
+"""rosbags closes a chunk after the message that takes it beyond this many bytes."""
+
+
+def mcap_storage(bag: BagWriter) -> Any | None:  # noqa: ANN401 - rosbags' McapWriter, not exported
+    """The bag's open rosbags MCAP storage where rows can go in at once (uncompressed messages), else None."""
+    writer = bag._writer  # noqa: SLF001 - the one place that lays out rosbags' records itself
+    storage = getattr(writer, 'storage', None)
+    if type(storage).__name__ != 'McapWriter' or writer.compression_mode == CompressionMode.MESSAGE:
+        return None
+    if not all(hasattr(storage, name) for name in ('chunk', 'close_chunk', 'channel_stats')) or not all(
+            hasattr(writer, name) for name in ('counts', 'min_timestamp', 'max_timestamp')):
+        return None
+    return storage
+
+
+def write_rows(bag: BagWriter, names: Sequence[str], stamps: npt.NDArray[np.int64],
+               blobs: Sequence[bytes | memoryview], sizes: Sequence[int]) -> bool:
+    """Row i: the message i of each topic of ``names`` (its ``sizes[t]`` bytes of ``blobs[t]``), stamped ``stamps[i]``.
+
+    In the order `BagWriter.write` would take them (stamp by stamp, the topics in their order).
+    False where the bag's storage is not rosbags' MCAP writer (nothing written: write them one by one).
+    """
+    storage = mcap_storage(bag)
+    if storage is None:
+        return False
+    n = len(stamps)
+    if n == 0 or not names:
+        return True
+    ids = [bag.connections[name].id for name in names]
+    widths = [HEADER + size for size in sizes]
+    row = sum(widths)
+    starts = np.cumsum([0, *widths[:-1]])
+    buffer = np.empty((n, row), dtype=np.uint8)
+    times = np.ascontiguousarray(stamps, dtype='<u8').view(np.uint8).reshape(n, 8)
+    for at, cid, size, blob in zip(starts.tolist(), ids, sizes, blobs, strict=True):
+        head = np.frombuffer(bytes([MESSAGE_OP]) + (HEADER - 9 + size).to_bytes(8, 'little')
+                             + cid.to_bytes(2, 'little') + bytes(4), dtype=np.uint8)
+        buffer[:, at:at + 15] = head
+        buffer[:, at + 15:at + 23] = times
+        buffer[:, at + 23:at + 31] = times
+        buffer[:, at + 31:at + 31 + size] = np.frombuffer(blob, dtype=np.uint8, count=n * size).reshape(n, size)
+    flat = buffer.reshape(-1)
+    topics = len(names)
+    offsets = (np.arange(n, dtype=np.int64)[:, None] * row + starts[None, :]).reshape(-1)  # each message's start
+    ends = offsets + np.tile(np.asarray(widths, dtype=np.int64), n)
+    channel = np.tile(np.asarray(ids, dtype=np.int64), n)
+    at_stamp = np.repeat(np.asarray(stamps, dtype=np.int64), topics)
+    first = 0
+    total = n * topics
+    while first < total:
+        chunk = storage.chunk
+        base = chunk.bio.tell() - int(offsets[first])  # a buffer offset into the chunk's
+        beyond = int(np.searchsorted(ends[first:] + base, CHUNK_LIMIT, side='right'))
+        last = min(first + beyond, total - 1)  # the message after which the chunk closes (or the batch's last)
+        _fill(storage, bag, flat, offsets, ends, channel, at_stamp, first, last, base)
+        if chunk.bio.tell() > CHUNK_LIMIT:
+            storage.close_chunk()
+        first = last + 1
+    return True
+
+
+def _fill(storage: Any, bag: BagWriter, flat: npt.NDArray[np.uint8], offsets: npt.NDArray[np.int64],  # noqa: ANN401
+          ends: npt.NDArray[np.int64], channel: npt.NDArray[np.int64], at_stamp: npt.NDArray[np.int64], first: int,
+          last: int, base: int) -> None:
+    """Messages first..last into the open chunk, with what rosbags keeps of each (index, times, counts)."""
+    chunk = storage.chunk
+    chunk.bio.write(flat[int(offsets[first]):int(ends[last])].tobytes())
+    ids, stamps, where = channel[first:last + 1], at_stamp[first:last + 1], offsets[first:last + 1] + base
+    lo, hi = int(stamps.min()), int(stamps.max())
+    chunk.message_start_time = min(lo, chunk.message_start_time)
+    chunk.message_end_time = max(hi, chunk.message_end_time)
+    storage.message_start_time = min(lo, storage.message_start_time)
+    storage.message_end_time = max(hi, storage.message_end_time)
+    writer = bag._writer  # noqa: SLF001 - rosbags' span of the bag, for metadata.yaml
+    writer.min_timestamp = min(lo, writer.min_timestamp)
+    writer.max_timestamp = max(hi, writer.max_timestamp)
+    for cid in dict.fromkeys(ids.tolist()):  # in the order of their first message: rosbags' index order
+        mine = ids == cid
+        chunk.msgs[cid].extend(zip(stamps[mine].tolist(), where[mine].tolist(), strict=True))
+        count = int(np.count_nonzero(mine))
+        storage.channel_stats[cid] += count
+        writer.counts[cid] += count  # rosbags' per-connection count, for metadata.yaml
+        bag.count += count
+
+
+__all__ = ['write_rows']
