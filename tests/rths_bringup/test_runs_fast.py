@@ -1,4 +1,4 @@
-"""A platform run's folder from the compiled rig engine against the scalar engine's: the same bytes, the same summary."""
+"""A platform run's folder from the compiled rig engine against the scalar engine's: the same bytes and summary."""
 
 from __future__ import annotations
 

@@ -31,7 +31,7 @@ CHUNK_LIMIT = 2**20
 
 def mcap_storage(bag: BagWriter) -> Any | None:  # noqa: ANN401 - rosbags' McapWriter, not exported
     """The bag's open rosbags MCAP storage where rows can go in at once (uncompressed messages), else None."""
-    writer = bag._writer  # noqa: SLF001 - the one place that lays out rosbags' records itself
+    writer = bag._writer  # the one place that lays out rosbags' records itself
     storage = getattr(writer, 'storage', None)
     if type(storage).__name__ != 'McapWriter' or writer.compression_mode == CompressionMode.MESSAGE:
         return None
@@ -99,7 +99,7 @@ def _fill(storage: Any, bag: BagWriter, flat: npt.NDArray[np.uint8], offsets: np
     chunk.message_end_time = max(hi, chunk.message_end_time)
     storage.message_start_time = min(lo, storage.message_start_time)
     storage.message_end_time = max(hi, storage.message_end_time)
-    writer = bag._writer  # noqa: SLF001 - rosbags' span of the bag, for metadata.yaml
+    writer = bag._writer  # rosbags' span of the bag, for metadata.yaml
     writer.min_timestamp = min(lo, writer.min_timestamp)
     writer.max_timestamp = max(hi, writer.max_timestamp)
     for cid in dict.fromkeys(ids.tolist()):  # in the order of their first message: rosbags' index order
