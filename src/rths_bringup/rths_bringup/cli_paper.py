@@ -21,6 +21,7 @@ from rths_analysis.report_conditions import provenance, study_differences
 from rths_analysis.report_platform import PlatformSection
 from rths_analysis.report_tables import tally
 from rths_analysis.rundata import RunData
+from rths_bringup.aside import RunsAside
 from rths_bringup.cli_options import (
     COMPRESSION_HELP,
     UsageFailure,
@@ -31,7 +32,7 @@ from rths_bringup.cli_options import (
     plant_note,
     resolve_parameters,
 )
-from rths_bringup.cli_runs import run_one, simulate_in_parallel, simulate_one
+from rths_bringup.cli_runs import run_one, simulate_one
 from rths_bringup.errors import RunDirError
 from rths_bringup.progress import console
 from rths_bringup.runs import check_writable, foreign_entries
@@ -124,8 +125,14 @@ def paper(out: Path, names: str, storage: str, compression: str | None, engine: 
     for name, note in plants.items():
         console.print(f'[yellow]warning[/]: {name}: {note} (--other-plant)', highlight=False)
     with job.stopping():
-        summaries = _run_study(job, resolved, own, engine, storage)
-        platform_summaries = _run_platform(job, on_platform, platform_resolved, platform_overrides, storage)
+        aside = _start_platform(job, on_platform, platform_resolved, platform_overrides, storage)
+        try:
+            summaries = _run_study(job, resolved, own, engine, storage)
+        except BaseException:  # the study stopped: so do the platform's runs, their bags written
+            if aside is not None:
+                aside.cancel()
+            raise
+        platform_summaries = _finish_platform(job, aside)
         status = _report(Paper(out, chosen, resolved, summaries, engine, fmt, plants), on_platform,
                          platform_summaries, platform_resolved)
         job.finish()
@@ -180,19 +187,30 @@ def _stop(job: jobs.Job, reason: str, status: int) -> NoReturn:
     sys.exit(status)
 
 
-def _run_platform(job: jobs.Job, on_platform: Sequence[platform_study.PlatformRun],
-                  resolved: dict[str, tuple[Parameters, list[Path]]], overrides: dict[str, list[str]],
-                  storage: str) -> dict[str, dict[str, Any]]:
-    """The runs on the platform: always in process (the rig's contract as declared), independent, side by side."""
+def _start_platform(job: jobs.Job, on_platform: Sequence[platform_study.PlatformRun],
+                    resolved: dict[str, tuple[Parameters, list[Path]]], overrides: dict[str, list[str]],
+                    storage: str) -> RunsAside | None:
+    """The runs on the platform, started beside the study's: in process (the rig's contract as declared), independent.
+
+    The supervised run (the scalar engine's) first, while the others go through the compiled engine.
+    """
     if not on_platform:
-        return {}
+        return None
     console.print(f'[bold]on the Stewart platform[/] (in process, {len(on_platform)} runs, '
-                  f'{min(len(on_platform), os.cpu_count() or 1)} at a time; the compiled rig engine where it gives '
-                  'the whole run)')
-    first = sorted(on_platform, key=lambda run: not run.supervised)  # the scalar engine's (supervisor on) under way
-    try:  # while the others go through the compiled engine
-        done = simulate_in_parallel({run.label: (*resolved[run.label], run.scenario, overrides[run.label],
-                                                 job.folder / run.folder) for run in first}, storage, fast=True)
+                  f'{min(len(on_platform), os.cpu_count() or 1)} at a time beside the study\'s runs, at a lower '
+                  'priority; the compiled rig engine where it gives the whole run)')
+    first = sorted(on_platform, key=lambda run: not run.supervised)
+    return RunsAside({run.label: (*resolved[run.label], run.scenario, overrides[run.label], job.folder / run.folder)
+                      for run in first}, storage)
+
+
+def _finish_platform(job: jobs.Job, aside: RunsAside | None) -> dict[str, dict[str, Any]]:
+    """The platform's runs, once ended; an interrupted one ends the reproduction (no report)."""
+    if aside is None:
+        return {}
+    console.print('[bold]on the Stewart platform[/]')
+    try:
+        done = aside.results()
     except KeyboardInterrupt:
         _stop(job, 'stopped by SIGINT on the platform', 130)
     stopped = next((s for s in done.values() if s.status == 'interrupted'), None)

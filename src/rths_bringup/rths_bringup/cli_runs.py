@@ -28,7 +28,7 @@ from rths_bringup.launcher import merge as merge_journals
 from rths_bringup.live_layout import LAYOUT_FILE, LIVE_PORT
 from rths_bringup.placement import NODES
 from rths_bringup.progress import console, sample_progress
-from rths_bringup.runs import check_run_dir, create_run_dir, simulate
+from rths_bringup.runs import StopRequest, check_run_dir, create_run_dir, simulate
 from rths_bringup.shm import clean_shared_memory
 from rths_bringup.summary import Summary, summary_location
 from rths_common import config, jobs
@@ -117,50 +117,67 @@ def where_summary_went(summary_at: Path | None, out: Path) -> None:
 
 def simulate_one(params: Parameters, files: list[Path], scenario: str, overrides: list[str], out: Path,
                  storage: str, overwrite: bool, quiet: bool = False,
-                 stop_asked: Callable[[], bool] | None = None, space_check: bool = True, fast: bool = False) -> Summary:
+                 stop_asked: Callable[[], bool] | None = None, space_check: bool = True, fast: bool = False,
+                 silent: bool = False) -> Summary:
     """One in-process run with progress on the terminal (none when ``quiet``), and the line it ends with.
 
-    With ``fast``, a run the compiled rig engine gives whole is written from it (`runs_fast`: the same folder).
+    ``silent``: that line is the caller's to say (`report_run`). With ``fast``, a run the compiled rig
+    engine gives whole is written from it (`runs_fast`: the same folder).
     """
     fresh_run_dir(out, overwrite, params, storage, distributed=False, space_check=space_check)
     from rths_bringup.runs_fast import simulate_fast  # noqa: PLC0415 - numba loads slowly: only where it runs
 
+    request = StopRequest(stop_asked)  # a Ctrl-C in the fast path ends the scalar engine's after exchange 0
     given = simulate_fast(params, out, scenario=scenario, storage=storage,  # type: ignore[arg-type]
-                          parameter_files=[str(f) for f in files], overrides=overrides,
-                          stop_asked=stop_asked) if fast else None
+                          parameter_files=[str(f) for f in files], overrides=overrides, stop=request) if fast else None
     bar = contextlib.nullcontext(None) if quiet or given else sample_progress(scenario, params.run.exchanges,
                                                                                 params.run.dt_exchange)
     with bar as progress:
         summary = given or simulate(params, out, scenario=scenario, storage=storage,  # type: ignore[arg-type]
                                     parameter_files=[str(f) for f in files], overrides=overrides,
-                                    progress=progress, stop_asked=stop_asked)
+                                    progress=progress, stop_asked=request.asked if fast else stop_asked)
     with contextlib.suppress(OSError):  # a folder that takes no more writes keeps its marker as it was
         jobs.finish(out, summary.reason if summary.status in PARTIAL_STATUSES else None)
+    if not silent:
+        report_run(summary, out)
+    return summary
+
+
+def report_run(summary: Summary, out: Path) -> None:
+    """The line an in-process run ends with, and where its summary went if not into its folder."""
     _report(summary, out)
     where_summary_went(summary_location(out), out)
-    return summary
 
 
 _STOP_ASKED: list[StopEvent] = []
 """In a worker of `simulate_in_parallel`: the parent's stop event."""
+_SILENT: list[bool] = []
+"""In a worker of `simulate_in_parallel`: whether the parent says each run's last line (not the worker)."""
 
 
-def _worker_started(stop: StopEvent) -> None:
+def _worker_started(stop: StopEvent, niceness: int, silent: bool) -> None:
     _STOP_ASKED.append(stop)
+    _SILENT.append(silent)
+    if niceness:
+        os.nice(niceness)
 
 
 def _simulate_quietly(params: Parameters, files: list[Path], scenario: str, overrides: list[str], out: Path,
                       storage: str, fast: bool) -> Summary:
     """`simulate_one` in a worker process: no progress bar, the parent's event asks it to stop."""
     return simulate_one(params, files, scenario, overrides, out, storage, True, quiet=True,
-                        stop_asked=_STOP_ASKED[0].is_set if _STOP_ASKED else None, fast=fast)
+                        stop_asked=_STOP_ASKED[0].is_set if _STOP_ASKED else None, fast=fast,
+                        silent=bool(_SILENT and _SILENT[0]))
 
 
 def simulate_in_parallel(runs: dict[str, tuple[Parameters, list[Path], str, list[str], Path]],
-                         storage: str, fast: bool = False) -> dict[str, Summary]:
+                         storage: str, fast: bool = False, stop: StopEvent | None = None, niceness: int = 0,
+                         silent: bool = False) -> dict[str, Summary]:
     """Independent in-process runs (label → parameters, files, scenario, overrides, folder), one per CPU at once.
 
-    With ``fast``, each run the compiled rig engine gives whole is written from it (`simulate_one`).
+    With ``fast``, each run the compiled rig engine gives whole is written from it (`simulate_one`);
+    ``niceness``: the workers' (os.nice), beside other work; ``silent``: no line of the workers' own
+    (the caller says them, `report_run`); ``stop``: an event of the spawn context asking the runs to stop.
 
     Each in a fresh (spawned) process, so that none inherits another's state. A run is handed
     out only when a process is free, so that a Ctrl-C or SIGTERM starts no other: the runs under
@@ -171,15 +188,17 @@ def simulate_in_parallel(runs: dict[str, tuple[Parameters, list[Path], str, list
     todo = list(runs.items())
     done: dict[str, Summary] = {}
     context = multiprocessing.get_context('spawn')
-    stop = context.Event()
+    stop = stop if stop is not None else context.Event()
     with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_worker_started,
-                             initargs=(stop,)) as pool:
+                             initargs=(stop, niceness, silent)) as pool:
         running: dict[Future[Summary], str] = {}
         try:
             while todo or running:
-                while todo and len(running) < workers:
+                while todo and len(running) < workers and not stop.is_set():
                     label, job = todo.pop(0)
                     running[pool.submit(_simulate_quietly, *job, storage, fast)] = label
+                if not running:
+                    break
                 finished, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in finished:
                     done[running.pop(future)] = future.result()

@@ -15,14 +15,14 @@ divergence's, a stop's or a refusal's words are the scalar engine's). Any other 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
 from rths_analysis.bag import BagWriter, Storage, write_samples
-from rths_bringup.runs import PARAMS_FILE, RIG_CHUNK, left_of
+from rths_bringup.runs import PARAMS_FILE, RIG_CHUNK, StopRequest, left_of
 from rths_bringup.summary import BAG_DIR, Status, Summary, engine_summary
 from rths_common.errors import WriteError
 from rths_common.paramfiles import to_yaml
@@ -42,21 +42,33 @@ def fast_eligible(params: Parameters) -> bool:
 
 
 def simulate_fast(params: Parameters, out: Path, *, scenario: str, storage: Storage, parameter_files: list[str],
-                  overrides: list[str], stop_asked: Callable[[], bool] | None = None) -> Summary | None:
+                  overrides: list[str], stop: StopRequest | None = None) -> Summary | None:
     """The run into the (empty) folder ``out`` on the compiled rig engine; None where `simulate` must run it.
 
     None leaves ``out`` as it was given: nothing is written before the kernel's run is known to be whole.
+    A Ctrl-C or SIGTERM (or ``stop``'s source) during the kernel is kept in ``stop`` and leaves the run
+    to `simulate`, which ends it after exchange 0 when given ``stop.asked``; once the bag is being
+    written (seconds), the run is written whole.
     """
     if not fast_eligible(params):
         return None
     start = time.perf_counter()
-    try:
-        fast = simulate_rig(params)
-    except FastEngineError:  # what the kernel does not model (a noisy sensor): the scalar engine's
-        return None
-    if (fast.divergence is not None or fast.safety_stop is not None or fast.refusal is not None
-            or fast.signals.shape[1] != params.run.exchanges or (stop_asked is not None and stop_asked())):
-        return None
+    stop = stop if stop is not None else StopRequest()
+    with stop.installed():
+        try:
+            fast = simulate_rig(params)
+        except FastEngineError:  # what the kernel does not model (a noisy sensor): the scalar engine's
+            return None
+        if (fast.divergence is not None or fast.safety_stop is not None or fast.refusal is not None
+                or fast.signals.shape[1] != params.run.exchanges or stop.asked()):
+            return None
+        return _simulated(params, fast, out, start, scenario=scenario, storage=storage,
+                          parameter_files=parameter_files, overrides=overrides)
+
+
+def _simulated(params: Parameters, fast: FastRigRun, out: Path, start: float, *, scenario: str, storage: Storage,
+               parameter_files: list[str], overrides: list[str]) -> Summary:
+    """The scalar engine's blocks beside the kernel's rows: the folder written (`_write`), the blocks ended."""
     sim = Simulation(params)  # the blocks' start and account, as `simulate` builds them (exchange 0 given)
     try:
         return _write(params, sim, fast, out, start, scenario=scenario, storage=storage,
