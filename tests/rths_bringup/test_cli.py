@@ -283,12 +283,15 @@ def test_paper_stops_at_a_signal_without_a_report(tmp_path):
     (signal.SIGTERM, 'terminated (SIGTERM)', 143),
 ])
 def test_paper_stops_on_the_platform_at_a_signal_and_starts_no_other_run(tmp_path, signum, said, status):
-    """The platform's runs go side by side: a Ctrl-C or SIGTERM to paper alone stops those under way, each with
-    its bag, and no report."""
+    """The platform's runs go side by side, beside the study's: a Ctrl-C or SIGTERM to paper alone once the study's
+    runs ended stops those under way, each with its bag, and no report. (A sensor with noise keeps them on the
+    scalar engine, whose runs last long enough to be stopped: the compiled engine's take seconds.)"""
     out = tmp_path / 'paper'
-    proc = subprocess.Popen([*RTHS, 'paper', '--engine', 'inprocess', '--scenarios', 'npc', '-o', str(out)],
+    proc = subprocess.Popen([*RTHS, 'paper', '--engine', 'inprocess', '--scenarios', 'npc', '--set',
+                             'stewart.sensor_noise_force=0.001', '-o', str(out)],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     first = [out / 'platform' / servo / 'npc' / 'params.yaml' for servo in ('lag', 'cascade')]
+    first.append(out / 'npc' / 'summary.json')  # the study's run ended: paper waits for the platform's
     deadline = time.monotonic() + 120
     while not all(f.exists() for f in first):  # both under way, one per CPU (two here), or one after the other
         assert time.monotonic() < deadline and proc.poll() is None
