@@ -16,6 +16,7 @@ from pathlib import Path
 
 from rths_analysis.bag import BagWriter, Storage
 from rths_analysis.errors import JournalError
+from rths_analysis.mcap_rows import write_messages
 from rths_common.journal import FORMAT, RECORD, SUFFIX, VERSION
 from rths_common.topics import ALL_TOPICS
 
@@ -86,6 +87,10 @@ def write_bag(journals: Path | Sequence[Path], bag: Path, storage: Storage, name
     ordered = [topic for topic in ALL_TOPICS if topic.name in names]
     counts = dict.fromkeys((t.name for t in ordered), 0)
     with BagWriter(bag, storage, namespace, ordered) as writer:
+        merged = ((topic, stamp, data) for stamp, _, _, topic, data in heapq.merge(*streams))
+        at_once = write_messages(writer, merged, progress, every)  # MCAP: batches of records, the same bytes
+        if at_once is not None:
+            return at_once
         for stamp, _, _, topic, data in heapq.merge(*streams):
             writer.write(topic, stamp, data)
             counts[topic] += 1

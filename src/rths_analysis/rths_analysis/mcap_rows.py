@@ -12,7 +12,8 @@ test_mcap_rows.py; the pinned digests of the study's bags).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import struct
+from collections.abc import Callable, Iterable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -23,7 +24,8 @@ if TYPE_CHECKING:
     from rths_analysis.bag import BagWriter
 
 MESSAGE_OP = 0x05
-HEADER = 1 + 8 + 2 + 4 + 8 + 8
+RECORD_HEAD = struct.Struct('<BQHIQQ')
+HEADER = RECORD_HEAD.size
 """A message record before its data: opcode, record length, channel id, sequence, log and publish time."""
 CHUNK_LIMIT = 2**20
 """rosbags closes a chunk after the message that takes it beyond this many bytes."""
@@ -67,14 +69,61 @@ def write_rows(bag: BagWriter, names: Sequence[str], stamps: npt.NDArray[np.int6
         buffer[:, at + 15:at + 23] = times
         buffer[:, at + 23:at + 31] = times
         buffer[:, at + 31:at + 31 + size] = np.frombuffer(blob, dtype=np.uint8, count=n * size).reshape(n, size)
-    flat = buffer.reshape(-1)
     topics = len(names)
     offsets = (np.arange(n, dtype=np.int64)[:, None] * row + starts[None, :]).reshape(-1)  # each message's start
     ends = offsets + np.tile(np.asarray(widths, dtype=np.int64), n)
-    channel = np.tile(np.asarray(ids, dtype=np.int64), n)
-    at_stamp = np.repeat(np.asarray(stamps, dtype=np.int64), topics)
+    _put(storage, bag, buffer.reshape(-1).data, offsets, ends, np.tile(np.asarray(ids, dtype=np.int64), n),
+         np.repeat(np.asarray(stamps, dtype=np.int64), topics))
+    return True
+
+
+def write_messages(bag: BagWriter, messages: Iterable[tuple[str, int, bytes | memoryview]],
+                   progress: Callable[[int], None] | None = None, batch: int = 50_000) -> dict[str, int] | None:
+    """Messages (topic, stamp, CDR) in the order given, ``batch`` at a time; the count per topic given.
+
+    None where the bag's storage is not rosbags' MCAP writer (nothing taken from ``messages``).
+    ``progress`` is told the bag's count after each whole batch.
+    """
+    storage = mcap_storage(bag)
+    if storage is None:
+        return None
+    ids = {name: connection.id for name, connection in bag.connections.items()}
+    counts = dict.fromkeys(ids, 0)
+    pack = RECORD_HEAD.pack
+    parts: list[bytes | memoryview] = []
+    channel: list[int] = []
+    at_stamp: list[int] = []
+    widths: list[int] = []
+
+    def flush(whole: bool = True) -> None:
+        ends = np.cumsum(np.asarray(widths, dtype=np.int64))
+        _put(storage, bag, memoryview(b''.join(parts)), ends - np.asarray(widths, dtype=np.int64), ends,
+             np.asarray(channel, dtype=np.int64), np.asarray(at_stamp, dtype=np.int64))
+        for collected in (parts, channel, at_stamp, widths):
+            collected.clear()
+        if progress is not None and whole:
+            progress(bag.count)
+
+    for topic, stamp, data in messages:
+        cid = ids[topic]
+        parts.append(pack(MESSAGE_OP, HEADER - 9 + len(data), cid, 0, stamp, stamp))
+        parts.append(data)
+        channel.append(cid)
+        at_stamp.append(stamp)
+        widths.append(HEADER + len(data))
+        counts[topic] += 1
+        if len(widths) >= batch:
+            flush()
+    if widths:
+        flush(whole=False)
+    return counts
+
+
+def _put(storage: Any, bag: BagWriter, flat: memoryview, offsets: npt.NDArray[np.int64],  # noqa: ANN401
+         ends: npt.NDArray[np.int64], channel: npt.NDArray[np.int64], at_stamp: npt.NDArray[np.int64]) -> None:
+    """Messages of ``flat`` (each from its offset to its end) into the open chunk, closing it where rosbags would."""
     first = 0
-    total = n * topics
+    total = len(offsets)
     while first < total:
         chunk = storage.chunk
         base = chunk.bio.tell() - int(offsets[first])  # a buffer offset into the chunk's
@@ -84,15 +133,14 @@ def write_rows(bag: BagWriter, names: Sequence[str], stamps: npt.NDArray[np.int6
         if chunk.bio.tell() > CHUNK_LIMIT:
             storage.close_chunk()
         first = last + 1
-    return True
 
 
-def _fill(storage: Any, bag: BagWriter, flat: npt.NDArray[np.uint8], offsets: npt.NDArray[np.int64],  # noqa: ANN401
+def _fill(storage: Any, bag: BagWriter, flat: memoryview, offsets: npt.NDArray[np.int64],  # noqa: ANN401
           ends: npt.NDArray[np.int64], channel: npt.NDArray[np.int64], at_stamp: npt.NDArray[np.int64], first: int,
           last: int, base: int) -> None:
     """Messages first..last into the open chunk, with what rosbags keeps of each (index, times, counts)."""
     chunk = storage.chunk
-    chunk.bio.write(flat[int(offsets[first]):int(ends[last])].tobytes())
+    chunk.bio.write(flat[int(offsets[first]):int(ends[last])])
     ids, stamps, where = channel[first:last + 1], at_stamp[first:last + 1], offsets[first:last + 1] + base
     lo, hi = int(stamps.min()), int(stamps.max())
     chunk.message_start_time = min(lo, chunk.message_start_time)
@@ -111,4 +159,4 @@ def _fill(storage: Any, bag: BagWriter, flat: npt.NDArray[np.uint8], offsets: np
         bag.count += count
 
 
-__all__ = ['write_rows']
+__all__ = ['write_messages', 'write_rows']
