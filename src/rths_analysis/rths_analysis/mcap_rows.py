@@ -5,20 +5,31 @@ for each (records built in BytesIO, one integer at a time), which made writing a
 bag take 20–30 s where its kernel takes 0.2 s. Here the records of many rows are laid out with
 numpy in one buffer and handed to the writer's open chunk a chunk at a time, with the message
 index, times and counts rosbags keeps: chunks close after the same message (the first that
-takes the chunk beyond 1 MiB) and are closed, compressed and indexed by rosbags itself, so the
-file is byte for byte the one `BagWriter.write` message by message makes (tests/rths_analysis/
-test_mcap_rows.py; the pinned digests of the study's bags).
+takes the chunk beyond 1 MiB) and are compressed and indexed as rosbags' `close_chunk` does
+(`close_chunk`: its code, the index entries laid out at once). The file is byte for byte the
+one `BagWriter.write` makes message by message (tests/rths_analysis/test_mcap_rows.py, with
+rosbags as requirements.lock pins it; a rosbags without these internals is written one by one).
 """
 
 from __future__ import annotations
 
 import struct
+from collections import defaultdict
 from collections.abc import Callable, Iterable, Sequence
+from io import BytesIO
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 from rosbags.rosbag2 import CompressionMode
+from rosbags.rosbag2.storage_mcap import (
+    PendingChunk,
+    write_record,
+    write_string,
+    write_uint16,
+    write_uint32,
+    write_uint64,
+)
 
 if TYPE_CHECKING:
     from rths_analysis.bag import BagWriter
@@ -131,8 +142,52 @@ def _put(storage: Any, bag: BagWriter, flat: memoryview, offsets: npt.NDArray[np
         last = min(first + beyond, total - 1)  # the message after which the chunk closes (or the batch's last)
         _fill(storage, bag, flat, offsets, ends, channel, at_stamp, first, last, base)
         if chunk.bio.tell() > CHUNK_LIMIT:
-            storage.close_chunk()
+            close_chunk(storage)
         first = last + 1
+
+
+def close_chunk(storage: Any) -> None:  # noqa: ANN401 - rosbags' McapWriter
+    """Rosbags' `McapWriter.close_chunk`, its message indexes laid out with numpy (not two integers at a time).
+
+    The chunk record, then one message index per channel in the order of their first message, then
+    the chunk's index kept for the summary, and a new chunk open: the same bytes as rosbags'.
+    """
+    chunk, bio = storage.chunk, storage.bio
+    rec = BytesIO()
+    write_uint64(rec, chunk.message_start_time)
+    write_uint64(rec, chunk.message_end_time)
+    write_uint64(rec, chunk.bio.tell())
+    write_uint32(rec, 0)
+    compressed = storage.compressor(chunk.bio.getvalue())
+    write_string(rec, storage.compression)
+    write_uint64(rec, len(compressed))
+    rec.write(compressed)
+    chunk_start = bio.tell()
+    write_record(bio, 0x06, rec)
+    chunk_end = bio.tell()
+    offsets: list[tuple[int, int]] = []
+    for cid, msgs in chunk.msgs.items():
+        offsets.append((cid, bio.tell()))
+        rec = BytesIO()
+        write_uint16(rec, cid)
+        write_uint32(rec, len(msgs) * 16)
+        rec.write(np.asarray(msgs, dtype='<u8').tobytes())
+        write_record(bio, 0x07, rec)
+    rec = BytesIO()
+    write_uint64(rec, chunk.message_start_time)
+    write_uint64(rec, chunk.message_end_time)
+    write_uint64(rec, chunk_start)
+    write_uint64(rec, chunk_end - chunk_start)
+    write_uint32(rec, len(offsets) * 10)
+    for cid, offset in offsets:
+        write_uint16(rec, cid)
+        write_uint64(rec, offset)
+    write_uint64(rec, bio.tell() - chunk_end)
+    write_string(rec, storage.compression)
+    write_uint64(rec, len(compressed))
+    write_uint64(rec, chunk.bio.tell())
+    storage.chunks.append(rec)
+    storage.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
 
 
 def _fill(storage: Any, bag: BagWriter, flat: memoryview, offsets: npt.NDArray[np.int64],  # noqa: ANN401
