@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -12,6 +11,7 @@ from rths_analysis.rundata import RunData, load_run
 from rths_bringup.runs import create_run_dir, simulate
 from rths_common.params import Parameters
 from tests.support import STUDY, scenario
+from tests.support.shared import once, shared_dir
 from tests.support.shm import ShmWatch
 
 
@@ -20,20 +20,22 @@ def paper() -> Parameters:
     return scenario(None)
 
 
-@pytest.fixture(scope='session')
-def study_dir(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
-    """The five runs of docs/MODEL.md §10, each a complete run folder written by the in-process engine.
-
-    Some 70 MB of bags: removed at the end of the session, whatever pytest keeps of the tests' own folders.
-    """
-    root = tmp_path_factory.mktemp('study')
+def _simulate_study(root: Path) -> None:
     for name in STUDY:
         out = root / name
         create_run_dir(out, overwrite=False)
         summary = simulate(scenario(name), out, scenario=name, storage='mcap', parameter_files=[], overrides=[])
         assert summary.finished, summary.reason
-    yield root
-    shutil.rmtree(root, ignore_errors=True)
+
+
+@pytest.fixture(scope='session')
+def study_dir(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """The five runs of docs/MODEL.md §10, each a complete run folder written by the in-process engine.
+
+    Some 70 MB of bags, made once for the session (under xdist once for all its workers: `shared_dir`).
+    """
+    with shared_dir(tmp_path_factory, 'study', _simulate_study) as root:
+        yield root
 
 
 @pytest.fixture(scope='session')
@@ -50,3 +52,15 @@ def clean_machine() -> Iterator[None]:
         yield
     left = watch.left()
     assert not left, f'left in /dev/shm: {left}'
+
+
+def _compile_rig_kernel() -> None:
+    from rths_engine.fast_rig import simulate_rig
+    simulate_rig(scenario('npc', 'run.rig=stewart', 'run.t_stop=0.001'))
+
+
+@pytest.fixture(scope='session')
+def rig_kernel_compiled(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """The rig's numba kernel compiled (2-2.5 min the first time) or loaded from its disk cache, before the tests
+    that run it: under xdist by one worker at a time, so that two never compile it at once on the same CPUs."""
+    once(tmp_path_factory, 'rig_kernel', _compile_rig_kernel)

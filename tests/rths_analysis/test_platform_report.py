@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -30,6 +29,7 @@ from rths_analysis.rundata import load_run
 from rths_common.topics import RIG_LEGS_MEASURED
 from tests.support import ROOT, STUDY
 from tests.support.page import Page, read_page
+from tests.support.shared import shared_dir
 
 pytestmark = pytest.mark.slow  # `rths paper` whole, shared by the module's tests
 
@@ -50,17 +50,19 @@ def rths(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([*RTHS, *args], cwd=ROOT, capture_output=True, text=True, timeout=900, check=False)
 
 
+def _reproduce(folder: Path) -> None:
+    done = rths('paper', '--engine', 'inprocess', '--out', str(folder / 'paper'))
+    assert done.returncode == 0, done.stderr[-3000:]
+
+
 @pytest.fixture(scope='module')
 def paper(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     """The study reproduced by `rths paper` with the in-process engine, the platform's runs included (default).
 
-    Some 260 MB of bags: removed after the module's tests, whatever pytest keeps of their own folders.
+    Some 260 MB of bags, made once for the session (under xdist once for all its workers: `shared_dir`).
     """
-    out = tmp_path_factory.mktemp('platform') / 'paper'
-    done = rths('paper', '--engine', 'inprocess', '--out', str(out))
-    assert done.returncode == 0, done.stderr[-3000:]
-    yield out
-    shutil.rmtree(out.parent, ignore_errors=True)
+    with shared_dir(tmp_path_factory, 'platform', _reproduce) as folder:
+        yield folder / 'paper'
 
 
 @pytest.fixture(scope='module')

@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import shutil
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -22,6 +21,7 @@ import pytest
 
 from tests.support import ROOT, STUDY
 from tests.support.page import read_page
+from tests.support.shared import shared_dir
 
 pytestmark = pytest.mark.slow  # `rths paper` whole, shared by the module's tests
 
@@ -51,17 +51,19 @@ def rths(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([*RTHS, *args], cwd=ROOT, capture_output=True, text=True, timeout=600, check=False)
 
 
+def _reproduce(folder: Path) -> None:
+    done = rths('paper', '--engine', 'inprocess', '--no-platform', '--out', str(folder / 'paper'))
+    assert done.returncode == 0, done.stderr[-3000:]
+
+
 @pytest.fixture(scope='module')
 def paper(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     """The study reproduced by `rths paper` with the in-process engine (its platform section: test_platform_report).
 
-    Its bags are removed after the module's tests.
+    Made once for the session (under xdist once for all its workers: `shared_dir`).
     """
-    out = tmp_path_factory.mktemp('paper') / 'paper'
-    done = rths('paper', '--engine', 'inprocess', '--no-platform', '--out', str(out))
-    assert done.returncode == 0, done.stderr[-3000:]
-    yield out
-    shutil.rmtree(out.parent, ignore_errors=True)
+    with shared_dir(tmp_path_factory, 'paper', _reproduce) as folder:
+        yield folder / 'paper'
 
 
 def analysis_json(run: Path, reference: Path | None) -> dict:

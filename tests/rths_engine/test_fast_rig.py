@@ -9,6 +9,8 @@ from rths_engine.engine import Simulation
 from rths_engine.fast_rig import rig_topics, simulate_rig
 from tests.support import scenario
 
+pytestmark = pytest.mark.usefixtures('rig_kernel_compiled')  # compiled once, not by two workers at once
+
 SHORT = 'run.t_stop=0.3'
 
 

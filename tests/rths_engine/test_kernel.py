@@ -192,6 +192,7 @@ def test_a_changed_callee_is_never_run_from_a_stale_cache(tmp_path):
 RIG_PHYSICS = (*PHYSICS_PACKAGES, 'rths_stewart', 'rths_safety')
 
 
+@pytest.mark.usefixtures('rig_kernel_compiled')
 def test_the_rig_kernel_runs_the_physics_modules_own_functions():
     """The rig's kernel likewise: kinematics, frames, legs, the twins' and the supervisor's functions, their code."""
     from rths_engine import kernel_rig
@@ -216,6 +217,7 @@ def test_the_rig_kernel_runs_the_physics_modules_own_functions():
     ('run.t_stop=0.002', 'stewart.servo=lag', 'safety.enabled=true'),
     ('run.t_stop=0.003', 'stewart.servo=cascade', 'run.exchange_every=3', 'safety.enabled=false'),
 ])
+@pytest.mark.usefixtures('rig_kernel_compiled')
 def test_the_rig_kernel_computes_nothing_itself(extra):
     """run_rig_kernel in plain Python over values it cannot compute with gives the compiled kernel's doubles."""
     from rths_engine import kernel_rig

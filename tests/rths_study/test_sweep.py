@@ -257,6 +257,7 @@ def test_each_run_is_compared_with_a_reference_of_its_own_plant():
         assert (reference.transfer.mode, reference.npc.enabled) == ('ideal', False)
 
 
+@pytest.mark.usefixtures('rig_kernel_compiled')
 def test_a_platform_sweep_runs_the_platform_and_its_supervisor(tmp_path):
     """--set run.rig=stewart: each cell is the rig's loop (the scalar engine's rows); a supervised hold is 'stopped'."""
     from rths_engine.engine import ROW_TOPICS

@@ -114,15 +114,25 @@ def png_width(path: Path) -> int:
 
 
 def curve_points(ax: Axes, every_px: float = 1.0) -> np.ndarray:
-    """Display points along each line of ``ax`` (its segments sampled every ``every_px``), for overlap tests."""
+    """Display points along each line of ``ax`` (its segments sampled every ``every_px``), for overlap tests.
+
+    Each segment p→q gives p + (q − p)·linspace(0, 1, n + 1), n = ⌈|q − p|∞ / every_px⌉ within 1 … 4000: built for
+    all segments at once (a loop over a full run's 40 000 segments per line took 90 s of a figure test).
+    """
     out = []
     for line in ax.get_lines():
         v = line.get_transform().transform_path(line.get_path()).vertices
         a, b = v[:-1], v[1:]
         ok = np.isfinite(a).all(axis=1) & np.isfinite(b).all(axis=1)
-        for p, q in zip(a[ok], b[ok], strict=True):
-            n = max(1, min(4000, int(np.ceil(np.abs(q - p).max() / every_px))))
-            out.append(p + (q - p) * np.linspace(0.0, 1.0, n + 1)[:, None])
+        p, q = a[ok], b[ok]
+        if len(p):
+            n = np.clip(np.ceil(np.abs(q - p).max(axis=1) / every_px), 1, 4000).astype(np.int64)
+            count = n + 1
+            segment = np.repeat(np.arange(len(p)), count)
+            j = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+            t = j * (1.0 / n)[segment]  # as linspace: j·step, its last point exactly 1
+            t[np.cumsum(count) - 1] = 1.0
+            out.append(p[segment] + (q - p)[segment] * t[:, None])
         out.append(v[np.isfinite(v).all(axis=1)])
     return np.vstack(out) if out else np.zeros((0, 2))
 
