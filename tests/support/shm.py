@@ -31,7 +31,9 @@ def shm_files() -> set[str]:
 class ShmWatch:
     """The Fast DDS files that this process' descendants map or hold, and their domains, looked at while a test runs.
 
-    A participant keeps its files for its whole life, far longer than the look's period.
+    A participant keeps its files for its whole life, far longer than the look's period. The files of the test
+    process' own participants (a test that starts rclpy in-process) are not its descendants' to answer for: they
+    belong to the test process, which lives on (the session's ``rths clean-shm`` sees to them).
     """
 
     PERIOD_S = 0.1
@@ -39,6 +41,7 @@ class ShmWatch:
     def __init__(self) -> None:
         self.used: set[str] = set()
         self.domains: set[int] = set()
+        self.own: set[str] = set()
         self._done = threading.Event()
         self._thread = threading.Thread(target=self._watch, daemon=True)
 
@@ -57,6 +60,7 @@ class ShmWatch:
             self._done.wait(self.PERIOD_S)
 
     def _look(self) -> None:
+        self.own |= own_participants_files(os.getpid())
         for pid in descendants(os.getpid()):
             used = {name for name in shm_used_by(pid) if 'fastrtps' in name}
             if used:
@@ -78,7 +82,7 @@ class ShmWatch:
         deadline = time.monotonic() + wait_s
         while True:
             there = shm_files()
-            left = {name for name in self.used & there if self.ours(name)}
+            left = {name for name in (self.used - self.own) & there if self.ours(name)}
             if left:
                 left -= in_use()
                 left = {n for n in left if not (n.startswith('sem.') and n[4:].removesuffix('_mutex') in there)}
@@ -110,6 +114,21 @@ def domain_of(pid: int) -> set[int]:
         values = [v.split(b'=', 1)[1] for v in environ if v.startswith(b'ROS_DOMAIN_ID=')]
         return {int(values[0]) if values and values[0] else 0}
     return set()
+
+
+def own_participants_files(pid: int) -> set[str]:
+    """The files of a process' own Fast DDS participants: each segment and port whose ``_el`` lock it holds open
+    (a participant holds its own for its life), with that lock and the port's semaphore; not the other
+    participants' segments it merely maps to read them."""
+    names: set[str] = set()
+    with contextlib.suppress(OSError):
+        for fd in Path(f'/proc/{pid}/fd').iterdir():
+            with contextlib.suppress(OSError):
+                target = os.readlink(fd).removeprefix('/dev/shm/')
+                if 'fastrtps' in target and target.endswith('_el'):
+                    name = target.removesuffix('_el')
+                    names |= {name, target, f'sem.{name}_mutex'}
+    return names
 
 
 def shm_used_by(pid: int) -> set[str]:
