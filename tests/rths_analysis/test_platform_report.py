@@ -190,7 +190,7 @@ def test_the_section_names_its_runs_engine_and_figure(paper, page):
     (intro,) = [p for p in page.paragraphs if p.startswith("The study's runs through the actuator again")]
     assert 'in-process engine (no ROS)' in intro and 'whatever --engine says' in intro
     assert 'safety.enabled=false' in intro
-    assert page.images.count('platform_deviation_y') == 1 and len(page.images) == 10
+    assert page.images.count('platform_deviation_y') == 1 and len(page.images) == 12  # and compensation's two
     assert (paper / 'figures' / 'platform_deviation_y.png').stat().st_size > 10_000
 
 

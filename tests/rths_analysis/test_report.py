@@ -169,9 +169,11 @@ def test_findings_in_one_unit_per_quantity_with_their_source(paper):
 
 def test_the_figures_show_the_findings(paper):
     page = read_page(paper / 'report.html')
-    assert len(page.images) == 9 and 'deviation' in page.images
+    # the study's nine, and the tracking compensation section's two (its methods, ILC's trials)
+    assert len(page.images) == 11 and 'deviation' in page.images
+    assert page.images[-2:] == ['compensation', 'ILC']
     html = (paper / 'report.html').read_text(encoding='utf-8')
-    assert html.count('src="data:image/png;base64,') == 9 and 'src="figures' not in html
+    assert html.count('src="data:image/png;base64,') == 11 and 'src="figures' not in html
     assert len(page.captions) >= 9
     ratio = next(c for c in page.captions if 'P̃_err/P̃_tot' in c)
     assert 'idle' in ratio and 'saturated' in ratio

@@ -199,6 +199,8 @@ def study(scenario: str, overrides: tuple[str, ...], config_dir: Path | None, ou
             raise Refused(str(err)) from err
         except SweepIncompleteError as err:
             _stopped(job, err)
+        except KeyboardInterrupt:  # between sweeps (drawing, tuning's bookkeeping): the same account as within one
+            _stopped(job, SweepIncompleteError('interrupted (SIGINT) between sweeps', interrupted=True))
         job.finish()
     click.echo(f'report: {md} and {html}', err=True)
 
