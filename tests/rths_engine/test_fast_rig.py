@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from rths_engine.engine import Simulation
-from rths_engine.fast_rig import rig_topics, simulate_rig
+from rths_engine.fast import COMPENSATED, RECORD
+from rths_engine.fast_rig import as_fast_run, rig_topics, simulate_rig
 from tests.support import scenario
 
 SHORT = 'run.t_stop=0.3'
@@ -87,6 +88,70 @@ def test_a_command_beyond_a_legs_stroke_is_refused_at_the_same_exchange():
     assert sim.refusal is not None and fast.refusal is not None
     assert type(fast.refusal) is type(sim.refusal) and str(fast.refusal) == str(sim.refusal)
     assert fast.divergence is None and fast.safety_stop is None
+    assert fast.rows.shape == expected.shape
+    assert np.array_equal(fast.rows, expected)
+
+
+def correction(tmp_path, exchanges: int) -> str:
+    """An ILC correction u(j) per exchange (x, y, φ) of a few tenths of a millimetre, zero at j = 0."""
+    from rths_comp.ilc import save_correction
+
+    t = np.arange(exchanges) * 1e-4
+    u = np.stack([2e-4 * np.sin(2 * np.pi * t), 4e-4 * np.sin(4 * np.pi * t), 1e-3 * t], axis=1)
+    u[0] = 0.0
+    path = tmp_path / 'u.npy'
+    save_correction(path, u)
+    return str(path)
+
+
+@pytest.mark.parametrize(('method', 'name', 'servo', 'safety', 'extra'), [
+    ('inverse', 'npc', 'lag', True, ()),
+    ('inverse', 'no_npc', 'cascade', False, ('compensation.model.delay=0.002', 'compensation.bandwidth=200')),
+    ('lead', 'npc', 'cascade', True, ('compensation.lead.order=2',)),
+    ('lead', 'no_npc', 'lag', False, ('run.exchange_every=2',)),
+    ('ats', 'npc', 'lag', False, ('compensation.ats.warmup=0.1', 'stewart.f_n=12', 'stewart.zeta=0.5')),
+    ('ats', 'npc', 'cascade', True, ('compensation.ats.warmup=0.05',)),
+    ('ilc', 'npc', 'lag', True, ()),
+])
+def test_the_fast_engine_equals_the_scalar_engine_with_a_compensator_on_the_platform(method, name, servo, safety,
+                                                                                    extra, tmp_path):
+    """Every method on the planar command, ip/compensated among the rows: every value bit for bit, and it acts."""
+    more = (f'compensation.ilc.correction={correction(tmp_path, 3001)}',) if method == 'ilc' else ()
+    params = platform(name, servo, safety, SHORT, f'compensation.method={method}', *extra, *more)
+    expected, sim = scalar(params)
+    fast = simulate_rig(params)
+    assert sim.divergence is None and sim.safety_stop is None and sim.refusal is None
+    assert fast.divergence is None and fast.safety_stop is None and fast.refusal is None
+    assert fast.rows.shape == expected.shape == (params.run.exchanges, 61)
+    assert np.array_equal(fast.rows, expected)
+    c, q_ip = fast.topic('ip/compensated'), fast.topic('ip/command')
+    assert np.array_equal(c[0], q_ip[0]) and np.abs(c - q_ip).max() > 1e-5  # c(0) = q_IP(0), then c is not q_IP
+    legs = fast.topic('rig/legs_1_3/commanded')
+    assert np.array_equal(legs, sim_topic(sim, expected, 'rig/legs_1_3/commanded'))
+    run = as_fast_run(fast)
+    assert run.names == RECORD + COMPENSATED and np.array_equal(run.block('c_x'), c)
+
+
+def sim_topic(sim, rows, name: str) -> np.ndarray:
+    """One topic's values out of the scalar engine's flattened rows."""
+    at = 0
+    for topic, width in rig_topics(sim.params):
+        if topic == name:
+            return rows[:, at:at + width]
+        at += width
+    raise KeyError(name)
+
+
+def test_a_compensated_command_past_a_legs_speed_bound_is_held_at_the_same_sample():
+    """A lead of 1 s drives a leg past its speed bound: the supervisor holds it where the scalar engine does."""
+    params = platform('npc', 'lag', True, 'run.t_stop=0.6', 'compensation.method=lead', 'compensation.lead.time=1.0')
+    expected, sim = scalar(params)
+    fast = simulate_rig(params)
+    stop, want = fast.safety_stop, sim.safety_stop
+    assert want is not None and want.limit.startswith('leg_speed.') and want.sample < 6000
+    assert stop is not None and str(stop) == str(want)
+    assert (stop.level, stop.limit, stop.value, stop.bound, stop.sample) == (
+        want.level, want.limit, want.value, want.bound, want.sample)
     assert fast.rows.shape == expected.shape
     assert np.array_equal(fast.rows, expected)
 

@@ -133,6 +133,14 @@ class FastRun:
         return block
 
 
+def feedforward_of(params: Parameters) -> Array:
+    """ILC's correction u(j) per exchange (`compensation.ilc.correction`), one row of zeros for another method."""
+    c = params.compensation
+    if c.method != 'ilc':
+        return np.array([[0.0, 0.0, 0.0]], dtype=np.float64)
+    return np.array(load_correction(c.ilc_correction, params.run.exchanges), dtype=np.float64)
+
+
 def simulate(params: Parameters) -> FastRun:
     """One run of the Cartesian loop with the fast engine (a rig's: `rths_engine.fast_rig.simulate_loop`)."""
     if params.run.rig != 'none':
@@ -143,10 +151,7 @@ def simulate(params: Parameters) -> FastRun:
     held = np.empty((max(params.transfer.delay) + 1, 3), dtype=np.float64)
     held[:] = first[2]  # the delay line gives q_IP(0) until the first command is n samples old
     signals = np.empty((COLUMNS, params.run.exchanges), dtype=np.float64)
-    c = params.compensation
-    feedforward = (np.array(load_correction(c.ilc_correction, params.run.exchanges), dtype=np.float64)
-                   if c.method == 'ilc' else np.array([[0.0, 0.0, 0.0]], dtype=np.float64))
-    written, divergence = kernel()(run, model, first, signals, held, feedforward)
+    written, divergence = kernel()(run, model, first, signals, held, feedforward_of(params))
     names = RECORD + COMPENSATED if params.compensation.method != 'none' else RECORD
     return FastRun(np.ascontiguousarray(signals[:len(names), :written]), None if divergence < 0 else int(divergence),
                    params.run.exchange_every, params.run.dt, names)

@@ -4,8 +4,11 @@
 blocks' own classes (the driver, the sim backend's virtual rig, the supervisor's limits), as
 `StewartRig` builds them, and gives the run as `Simulation` gives it: one row per exchange with
 the value of every topic but /clock, and how it ended (a divergence, the supervisor's stop, a
-refusal). The ramps into and out of the loop (docs/SAFETY.md) move the legs outside it and are
-not run: the loop's values do not depend on them.
+refusal). With a compensator (``compensation.method``, docs/MODEL.md §14) the kernel runs
+`rths_comp.compensation`'s functions on the planar command, as the driver's `Compensator` does;
+ILC's correction is read as `rths_engine.fast.simulate` reads it. The ramps into and out of the
+loop (docs/SAFETY.md) move the legs outside it and are not run: the loop's values do not depend
+on them.
 """
 
 from __future__ import annotations
@@ -21,11 +24,11 @@ from rths_common.errors import DivergedError, RthsError, SafetyStopError
 from rths_common.params import Parameters
 from rths_common.planar import through_pose_codec
 from rths_common.step import loop_of
-from rths_common.topics import CLOCK, CONTACT_HEEL, CONTACT_TOE
+from rths_common.topics import CLOCK, CONTACT_HEEL, CONTACT_TOE, IP_COMPENSATED
 from rths_engine.compiled import compiled
 from rths_engine.engine import ROW_TOPICS
 from rths_engine.errors import FastEngineError
-from rths_engine.fast import FastRun, constants, simulate
+from rths_engine.fast import COMPENSATED, RECORD, FastRun, constants, feedforward_of, simulate
 from rths_engine.kernel_rig import (
     COMPLETED,
     DIVERGED,
@@ -72,11 +75,8 @@ def _floats(values: object) -> tuple[float, ...]:
 
 def rig_setup(params: Parameters) -> tuple[RigRun, RigModels, RigConstants, RigStart, Supervisor]:
     """The kernel's constants and start, from the blocks' classes as `StewartRig` builds them (no ramps)."""
-    if params.compensation.method != 'none':
-        raise FastEngineError(f'the fast engine runs the rig without compensation only (compensation.method = '
-                              f'{params.compensation.method}): run the scalar engine (rths sim)')
-    model = constants(params)[1]  # the Cartesian models' constants: the rig's loop shares num's, exp's, npc's
-    exc_k, disc_k, spec_k, npc_k = model[0], model[1], model[2], model[4]
+    model = constants(params)[1]  # the Cartesian models' constants: the rig's loop shares num's, exp's, npc's, comp's
+    exc_k, disc_k, spec_k, npc_k, comp_k = model[0], model[1], model[2], model[4], model[5]
     r, p, num = params.run, params.stewart, params.num
     q_0 = through_pose_codec(interface_pose(num.x_0, num.y_0, num.phi_0, num.r))  # q_IP(0) as the rig reads it
     driver = Driver(params, q_0)
@@ -99,7 +99,7 @@ def rig_setup(params: Parameters) -> tuple[RigRun, RigModels, RigConstants, RigS
     _, rig_warns, rig_holds, rig_hards = supervisor.rig_limits()
     _, command_warns, command_holds, command_hards = supervisor.command_limits()
     run: RigRun = (r.dt, r.dt_exchange, r.state_bound, r.exchange_every, r.steps, r.exchange_ns, params.npc.enabled,
-                   params.safety.enabled, cascade, FRESH_EVERY)
+                   params.safety.enabled, cascade, FRESH_EVERY, params.compensation.method != 'none')
     rig: RigConstants = (a, b, kinematics.tol, kinematics.iterations, kinematics.cond_max, kinematics.lows,
                          kinematics.highs, mount.world_of_base[0], mount.d_ip, mount.offset_t, mount.base_of_world[0],
                          mount.offset, chain.d_s_ip, chain.weight, driver.tare.offset, legs_lag_constants(p),
@@ -114,7 +114,8 @@ def rig_setup(params: Parameters) -> tuple[RigRun, RigModels, RigConstants, RigS
         (ts.pose, ts.jacobian, ts.inverse, ts.condition, ts.iterations), platform.jac, platform.last_twist,
         (ds.pose, ds.jacobian, ds.inverse, ds.condition, ds.iterations), driver.before, _floats(setpoints),
         _floats(m.legs), _floats(m.sensor), m.t_ns)
-    return run, (exc_k, disc_k, spec_k, npc_k), rig, start, supervisor
+    return run, (exc_k, disc_k, spec_k, npc_k, comp_k), rig, start, supervisor
+
 
 
 @dataclass(frozen=True)
@@ -152,11 +153,16 @@ class FastRigRun:
 
 
 def as_fast_run(run: FastRigRun) -> FastRun:
-    """The rig's run as the Cartesian loop's record (`rths_engine.fast.RECORD`: the rig gives each of its topics)."""
-    signals = np.array([signal for name in ROW_TOPICS for signal in run.topic(name).T], dtype=np.float64)
+    """The rig's run as the Cartesian loop's record (`rths_engine.fast.RECORD`: the rig gives each of its topics).
+
+    A compensated run's record has `COMPENSATED` after it, as the Cartesian loop's.
+    """
+    compensated = any(name == IP_COMPENSATED.name for name, _ in run.topics)
+    topics = (*ROW_TOPICS, IP_COMPENSATED.name) if compensated else ROW_TOPICS
+    signals = np.array([signal for name in topics for signal in run.topic(name).T], dtype=np.float64)
     stop = run.safety_stop or run.refusal
     return FastRun(np.ascontiguousarray(signals), run.divergence, run.exchange_every, run.dt,
-                   stopped=None if stop is None else str(stop))
+                   RECORD + COMPENSATED if compensated else RECORD, None if stop is None else str(stop))
 
 
 def simulate_loop(params: Parameters) -> FastRun:
@@ -177,7 +183,7 @@ def simulate_rig(params: Parameters) -> FastRigRun:
         return FastRigRun(np.empty((width, 0)), topics, 0, None, None, params.run.exchange_every, params.run.dt)
     signals = np.empty((width, params.run.exchanges), dtype=np.float64)
     out = np.empty(5, dtype=np.float64)
-    written, outcome, sample, detail = rig_kernel()(run, models, rig, start, signals, out)
+    written, outcome, sample, detail = rig_kernel()(run, models, rig, start, signals, out, feedforward_of(params))
     stop: SafetyStopError | None = None
     refusal: RthsError | None = None
     if outcome == STOPPED:

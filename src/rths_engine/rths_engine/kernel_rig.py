@@ -5,10 +5,13 @@ driver (`rths_stewart.rig.StewartRig`) resolves the rig's measurement into q'_IP
 the chord variant, the wrench chain), the supervisor (`rths_safety.supervisor`) checks it, and
 its step checks the command, writes the legs' setpoints (IK, the stroke) and lets the virtual rig
 (`rths_stewart.rig_twin.RigTwin`: leg servos, FK of the legs, the specimen at every sample) run
-N samples; NPC closes the loop. As `rths_engine.kernel`, it holds the states and the order and
-calls the physics modules' functions: its own arithmetic is integer bookkeeping. A run equals
-the scalar engine's bit for bit, and ends where it does: a divergence, the supervisor's hold or
-abort, or a refusal (a leg beyond its stroke, a kinematics fault), returned as an outcome.
+N samples; NPC closes the loop. With a compensator (docs/MODEL.md §14) the driver sends and
+checks the compensated planar command c(t_j) where it sent q_IP(t_j) (`rths_comp.compensation`,
+the functions `rths_comp.Compensator` calls), ATS identifying from c(t_j) and the resolved q'_IP(t_j).
+As `rths_engine.kernel`, it holds the states and the order and calls the physics modules'
+functions: its own arithmetic is integer bookkeeping. A run equals the scalar engine's bit for
+bit, and ends where it does: a divergence, the supervisor's hold or abort, or a refusal (a leg
+beyond its stroke, a kinematics fault), returned as an outcome.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from rths_common.euler import body_step, sample_time
 from rths_common.planar import through_pose_codec
 from rths_common.rates import backward_difference
 from rths_common.step import state_within
+from rths_comp.compensation import comp_start, compensate, identify
 from rths_exp.twin import specimen
 from rths_npc.npc import npc_channel_step, npc_feedback
 from rths_num.disc import disc_preloads, disc_step
@@ -39,10 +43,11 @@ if TYPE_CHECKING:
 
     Array = npt.NDArray[np.float64]
 
-RigRun = tuple[float, float, float, int, int, int, bool, bool, bool, int]
-"""(ΔT, T_x, state bound, N, steps, T_x in ns, NPC on, supervisor on, cascade servo, FK fresh every)."""
+RigRun = tuple[float, float, float, int, int, int, bool, bool, bool, int, bool]
+"""(ΔT, T_x, state bound, N, steps, T_x in ns, NPC on, supervisor on, cascade servo, FK fresh every, compensated)."""
 RigModels = tuple[Any, ...]
-"""The excitation's, the disc's, the specimen's and the NPC channels' constants (`rths_engine.fast.constants`)."""
+"""The excitation's, the disc's, the specimen's, the NPC channels' and the compensator's constants per DoF
+(`rths_engine.fast.constants`)."""
 RigConstants = tuple[Any, ...]
 """The rig's geometry, kinematics, mount, wrench chain, servo and supervisor constants (`rths_engine.fast_rig`)."""
 RigStart = tuple[Any, ...]
@@ -52,16 +57,18 @@ COMPLETED, DIVERGED, STOPPED, REFUSED_STROKE, FAULT_DRIVER, FAULT_TWIN = 0, 1, 2
 leg's stroke; the driver's FK of the measured legs failed (an abort); the virtual rig's FK failed (an abort)."""
 
 
-def run_rig_kernel(run: RigRun, k: RigModels, rig: RigConstants, s: RigStart, rec: Array,
-                   out: Array) -> tuple[int, int, int, int]:
+def run_rig_kernel(run: RigRun, k: RigModels, rig: RigConstants, s: RigStart, rec: Array, out: Array,
+                   feedforward: Array) -> tuple[int, int, int, int]:
     """One run; rec[c, j] gets value c of the rig's row (`rths_engine.fast_rig.rig_topics`) at exchange j.
+
+    ``feedforward`` is ILC's correction u(j) per exchange (x, y, φ), one row of zeros for another method.
 
     Returns (exchanges written, outcome, its sample, its detail: the limit's index for `STOPPED` (its
     level in out[0], value in out[1]), the leg for `REFUSED_STROKE` (its length in out[1]), the FK outcome
     of a fault); out[2:5] the command of the exchange that stopped.
     """
-    dt, t_x, bound, n_x, steps, exchange_ns, npc_on, safety_on, cascade, fresh_every = run
-    exc_k, disc_k, spec_k, npc_k = k
+    dt, t_x, bound, n_x, steps, exchange_ns, npc_on, safety_on, cascade, fresh_every, comp_on = run
+    exc_k, disc_k, spec_k, npc_k, comp_k = k
     (a, b, tol, iterations, cond_max, lows, highs, t_wb, d_ip, offset_t, p_mount, offset, d_s_ip, weight, tare,
      lag_k, cascade_k, home, q_start, rig_limits, command_limits) = rig
     (disc, beam, contacts, acc, f_ip, f_heel, f_toe, loads, commanded, lag_legs, cascade_legs, twin_solution,
@@ -75,6 +82,8 @@ def run_rig_kernel(run: RigRun, k: RigModels, rig: RigConstants, s: RigStart, re
     last_exchange = steps // n_x
     last_ip = last_actual = q_actual = f_m = f_npc = q_ip_rx = f_0
     level, index, lengths = 0, -1, legs
+    comp_x, comp_y, comp_phi = (comp_start(q_start[0], comp_k[0]), comp_start(q_start[1], comp_k[1]),
+                                comp_start(q_start[2], comp_k[2]))
     for j in range(last_exchange + 1):
         k_j = j * n_x
         if j == 0 and not state_within(disc[0], disc[1], disc[2], disc[3], disc[4], disc[5], bound):
@@ -108,15 +117,33 @@ def run_rig_kernel(run: RigRun, k: RigModels, rig: RigConstants, s: RigStart, re
             if level >= 2:
                 out[0], out[1] = level, rig_values(q_actual, q_start, f_m, legs, home, speeds, forces, data_age)[index]
         q_actual_rx = through_pose_codec(q_actual)
+        cmd = q_ip_rx  # the planar command the rig sends: q_IP, or c of the compensator (docs/MODEL.md §14)
+        if comp_on:  # c(t_j), then ATS: the pair (c(t_j), q'_IP(t_j)) into its sums
+            f_j = j if j < feedforward.shape[0] else feedforward.shape[0] - 1
+            c_x, comp_x = compensate(q_ip_rx[0], feedforward[f_j, 0], comp_x, comp_k[0])
+            c_y, comp_y = compensate(q_ip_rx[1], feedforward[f_j, 1], comp_y, comp_k[1])
+            c_phi, comp_phi = compensate(q_ip_rx[2], feedforward[f_j, 2], comp_phi, comp_k[2])
+            cmd = (c_x, c_y, c_phi)
+            t_j = sample_time(j, t_x)
+            comp_x = identify(cmd[0], q_actual[0], t_j, comp_x, comp_k[0])
+            comp_y = identify(cmd[1], q_actual[1], t_j, comp_y, comp_k[1])
+            comp_phi = identify(cmd[2], q_actual[2], t_j, comp_phi, comp_k[2])
         # npc: F_m^NPC(t_j)
         f_npc = npc_feedback(f_m, npc_x[2], npc_y[2], npc_phi[2]) if npc_on else f_m
         disc_pose, beam_pose = (disc[0], disc[1], disc[2]), (beam[0], beam[1], beam[2])
         supervised = (float(level), float(warnings), float(d_iterations))
         npc_out = (npc_x[2], npc_y[2], npc_phi[2], npc_x[3], npc_y[3], npc_phi[3])
         row = (q_ip + disc_pose + q_actual + f_m + beam_pose + f_heel + f_toe + setpoints + legs + forces + supervised
-               + residuals + (age, t_m, seen) + f_npc + npc_out)
+               + residuals + (age, t_m, seen))
         for c in range(len(row)):
             rec[c, j] = row[c]
+        at = len(row)
+        if comp_on:  # ip/compensated, the rig's last topic
+            rec[at, j], rec[at + 1, j], rec[at + 2, j] = cmd[0], cmd[1], cmd[2]
+            at += 3
+        tail = f_npc + npc_out
+        for c in range(len(tail)):
+            rec[at + c, j] = tail[c]
         if j == last_exchange:
             break
         # num's step: N samples with F_m^NPC(t_j) held, the preloads at j = 0
@@ -131,17 +158,17 @@ def run_rig_kernel(run: RigRun, k: RigModels, rig: RigConstants, s: RigStart, re
                 diverged = i + 1
                 break
         # rig's step: a stopping verdict of t_j stops; else the command checked, its setpoints written
-        out[2], out[3], out[4] = q_ip_rx[0], q_ip_rx[1], q_ip_rx[2]
+        out[2], out[3], out[4] = cmd[0], cmd[1], cmd[2]
         if level >= 2:
             return j + 1, STOPPED, k_j, index
         if safety_on:
-            level, index, found = worst_limit(workspace_values(q_ip_rx, q_start), command_limits[0],
+            level, index, found = worst_limit(workspace_values(cmd, q_start), command_limits[0],
                                               command_limits[1], command_limits[2])
             warnings += found
             if level >= 2:
-                out[0], out[1] = level, workspace_values(q_ip_rx, q_start)[index]
+                out[0], out[1] = level, workspace_values(cmd, q_start)[index]
                 return j + 1, STOPPED, k_j, 24 + index
-        setpoints = ik_lengths(platform_pose_of(q_ip_rx, p_mount, offset, d_ip), a, b)
+        setpoints = ik_lengths(platform_pose_of(cmd, p_mount, offset, d_ip), a, b)
         leg = stroke_violation(setpoints, lows, highs)
         if leg:
             out[1] = setpoints[leg - 1]
