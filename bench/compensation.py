@@ -10,11 +10,18 @@ Prints, each measured in this one run:
 3. what the compensator costs per exchange inside the transfer block (the scalar engine's CPU
    time with it less without, interleaved, best of --repeat).
 
+With ``--rig stewart`` the same on the Stewart platform's loop (the fast rig engine, its supervisor
+off), for each leg servo of ``--servo`` (default both): the perturbed actuator is the legs' servo,
+every leg alike (docs/MODEL.md §14): the lag's f_n ±20 % and ζ ±30 % (the rig twin has no pure
+delay); the cascade's gains designed for such an f_n and ζ (`rths_stewart.legs.cascade_design`) and
+its drive's time constant τ of 0.5–5 ms (the force loop that lag). The cost is inside the rig's
+driver.
+
 Targets (issue 20): nominal ``inverse`` without NPC stable with peak y deviation ≤ 0.01 mm; over
 the perturbed plants at least one method stable on 20/20 with NPC, its median peak y deviation
 ≤ 30 % of NPC alone (goal ≤ 10 %).
 
-    .venv/bin/python bench/compensation.py [--plants 20] [--seed 20] [--repeat 3]
+    .venv/bin/python bench/compensation.py [--plants 20] [--seed 20] [--repeat 3] [--rig stewart [--servo lag]]
 """
 
 from __future__ import annotations
@@ -31,14 +38,20 @@ from rths_common.paramfiles import with_overrides
 from rths_common.params import Parameters
 from rths_engine.engine import Simulation
 from rths_engine.fast import simulate
+from rths_engine.fast_rig import simulate_loop
+from rths_study.tracking import cascade_designed
 
 METHODS = ('none', 'inverse', 'lead', 'ats')
 Plant = dict[str, str]
 
 
+LOOP: Plant = {}
+"""Overrides of every run but the reference: the loop (`--rig`, `--servo`), set by `main`."""
+
+
 def scenario(name: str) -> Parameters:
     params, _ = config.resolve(config.config_dir(), name, [], [])
-    return params
+    return with_overrides(params, **LOOP) if name != 'reference' else params
 
 
 def plants(count: int, seed: int, dt: float) -> list[Plant]:
@@ -53,10 +66,25 @@ def plants(count: int, seed: int, dt: float) -> list[Plant]:
     return drawn
 
 
+def servos(count: int, seed: int) -> list[Plant]:
+    """The legs' servo, every leg alike: f_n ±20 %, ζ ±30 %; the cascade designed for them, its drive τ 0.5–5 ms."""
+    rng = random.Random(seed)
+    drawn = []
+    for _ in range(count):
+        f_n, zeta = 10.0 * (1.0 + rng.uniform(-0.2, 0.2)), 0.7 * (1.0 + rng.uniform(-0.3, 0.3))
+        tau = rng.uniform(0.5e-3, 5e-3)
+        plant = {'stewart.f_n': repr(f_n), 'stewart.zeta': repr(zeta)}
+        if LOOP.get('stewart.servo') == 'cascade':
+            plant['stewart.tau_drive'] = repr(tau)
+            plant.update(cascade_designed(with_overrides(scenario('npc'), **plant)))
+        drawn.append(plant)
+    return drawn
+
+
 def measured(params: Parameters, reference: np.ndarray) -> tuple[float, float] | None:
     """(peak |y_N − y_N,ref|, peak |e_track,y|) in m, or None where the run diverged."""
-    run = simulate(params)
-    if run.diverged:
+    run = simulate_loop(params)
+    if run.diverged or run.stopped:
         return None
     track = run.column('q_ip_y') - run.column('q_ip_actual_y')
     return float(np.max(np.abs(run.column('y_num') - reference))), float(np.max(np.abs(track)))
@@ -73,7 +101,7 @@ def nominal(reference: np.ndarray) -> None:
 
 
 def monte_carlo(count: int, seed: int, reference: np.ndarray) -> None:
-    drawn = plants(count, seed, scenario('npc').run.dt)
+    drawn = servos(count, seed) if LOOP else plants(count, seed, scenario('npc').run.dt)
     print(f'\n{count} perturbed plants (seed {seed}): stable, median / worst peak y deviation (mm), '
           'median ratio to NPC alone on the same plant')
     for base in ('no_npc', 'npc'):
@@ -108,7 +136,8 @@ def cost(repeat: int) -> None:
             Simulation(params).run()
             best[method] = min(best[method], time.process_time() - start)
     exchanges = short.run.exchanges
-    print(f'\nthe compensator inside the transfer block, scalar engine, npc over 1 s (best of {repeat}, CPU):')
+    where = "the rig's driver" if LOOP else 'the transfer block'
+    print(f'\nthe compensator inside {where}, scalar engine, npc over 1 s (best of {repeat}, CPU):')
     for method in METHODS:
         extra = (best[method] - best['none']) / exchanges
         print(f'  {method:8s} {best[method]:.3f} s  {1e6 * best[method] / exchanges:.2f} µs per exchange'
@@ -120,13 +149,25 @@ def main() -> None:
     parser.add_argument('--plants', type=int, default=20)
     parser.add_argument('--seed', type=int, default=20)
     parser.add_argument('--repeat', type=int, default=3)
+    parser.add_argument('--rig', choices=('none', 'stewart'), default='none',
+                        help="the Cartesian twin, or the Stewart platform's loop (fast rig engine, supervisor off)")
+    parser.add_argument('--servo', choices=('lag', 'cascade', 'both'), default='both',
+                        help="the legs' servo (--rig stewart)")
     options = parser.parse_args()
     start = time.perf_counter()
-    reference = simulate(scenario('reference')).column('y_num')
+    reference = simulate(scenario('reference')).column('y_num')  # the disc on an ideal actuator, for every loop
     print(f'(fast engine compiled and the reference run in {time.perf_counter() - start:.1f} s)')
-    nominal(reference)
-    monte_carlo(options.plants, options.seed, reference)
-    cost(options.repeat)
+    loops = [{}] if options.rig == 'none' else [
+        {'run.rig': 'stewart', 'stewart.backend': 'sim', 'safety.enabled': 'false', 'stewart.servo': servo}
+        for servo in (('lag', 'cascade') if options.servo == 'both' else (options.servo,))]
+    for loop in loops:
+        LOOP.clear()
+        LOOP.update(loop)
+        if loop:
+            print(f'\n=== the Stewart platform, {loop["stewart.servo"]} servo ===')
+        nominal(reference)
+        monte_carlo(options.plants, options.seed, reference)
+        cost(options.repeat)
     print(f'\n{time.perf_counter() - start:.0f} s in all')
 
 

@@ -64,6 +64,26 @@ def test_cascade_leg_step_close_to_the_lag():
     assert leg_step_error(CascadeLegs(slow, [0.0] * 6, [0.0] * 6), 1e-3, DT) > 0.05
 
 
+@pytest.mark.parametrize(('f_n', 'zeta'), [(10.0, 0.7), (12.0, 0.49), (8.0, 0.91)])
+def test_the_cascade_designed_for_a_lag_steps_as_that_lag(f_n, zeta):
+    """cascade_design gives the defaults' gains at 10 Hz / 0.7, and for another f_n and ζ the cascade of that lag."""
+    from rths_stewart.legs import cascade_design
+
+    p = params().stewart
+    k_pos, k_vel, k_i_vel, k_i_force = cascade_design(f_n, zeta, p.m_leg, p.c_leg, p.tau_drive, p.k_force)
+    if (f_n, zeta) == (10.0, 0.7):
+        assert np.allclose((k_pos, k_vel, k_i_vel, k_i_force), (p.k_pos, p.k_vel, p.k_i_vel, p.k_i_force), rtol=1e-15)
+    legs = CascadeLegs(stewart(k_pos=k_pos, k_vel=k_vel, k_i_vel=k_i_vel, k_i_force=k_i_force), [0.0] * 6, [0.0] * 6)
+    own = default = 0.0
+    for k in range(5000):
+        own = max(own, *(abs(length - 1e-3 * analytic_step(k * DT, f_n, zeta)) for length in legs.lengths))
+        default = max(default, abs(legs.lengths[0] - 1e-3 * analytic_step(k * DT, 10.0, 0.7)))
+        legs.advance([1e-3] * 6, [0.0] * 6, DT)
+    assert own / 1e-3 < 0.02  # its own lag's step, behind the 0.5 ms force loop
+    if (f_n, zeta) != (10.0, 0.7):
+        assert default > 5 * own  # not the default lag's
+
+
 def test_cascade_rejects_a_constant_load_and_saturates():
     p = params().stewart
     legs = CascadeLegs(p, [0.0] * 6, [0.0] * 6)

@@ -91,3 +91,23 @@ def test_command_refuses_an_unknown_map_measure_before_anything_runs(tmp_path):
     result = CliRunner().invoke(sweep, ['--config-dir', str(CONFIG), '--grid', 'npc.g_p=100,200', '--measure',
                                         'deviation_z', '-o', str(out)])
     assert result.exit_code == 2 and '--measure deviation_z' in result.output and not out.exists()
+
+
+def test_derived_values_join_each_cells_overrides_and_a_refused_one_names_its_run():
+    """The platform's cascade: its gains follow from each cell's drawn servo f_n and ζ (rths_study.tracking)."""
+    from rths_stewart.legs import cascade_design
+    from rths_study.spec import derived
+    from rths_study.tracking import SERVOS, cascade_designed
+
+    base = scenario('npc', 'run.rig=stewart', 'stewart.servo=cascade')
+    p = plan(base, ['stewart.tau_drive=0.0005,0.005'], list(SERVOS), seed=3, runs=2)
+    d = derived(p, cascade_designed)
+    assert len(d.cells) == 4 and d.describe() == p.describe()
+    for cell, was in zip(d.cells, p.cells, strict=True):
+        s = cell.params.stewart
+        assert cell.overrides[:len(was.overrides)] == was.overrides and cell.ident != was.ident
+        assert (s.k_pos, s.k_vel, s.k_i_vel, s.k_i_force) == cascade_design(s.f_n, s.zeta, s.m_leg, s.c_leg,
+                                                                             s.tau_drive, s.k_force)
+        assert 8 <= s.f_n <= 12 and s.k_pos != base.stewart.k_pos
+    with pytest.raises(SweepSpecError, match=r'stewart\.k_pos.*in the run stewart\.tau_drive=0\.0005'):
+        derived(p, lambda params: {'stewart.k_pos': '-1'})

@@ -48,7 +48,8 @@ def test_study_report_has_the_maps_the_critical_lines_the_tuning_and_the_monte_c
                     '## Tracking compensation'):
         assert section in report
     figures = ('exchange_gp_x', 'exchange_gp_y', 'exchange_gp_phi', 'fn_zeta_npc_true', 'fn_zeta_npc_false',
-               'delay_gp', 'montecarlo_default', 'montecarlo_tuned', 'compensation')
+               'delay_gp', 'montecarlo_default', 'montecarlo_tuned', 'compensation', 'compensation_platform_lag',
+               'compensation_platform_cascade')
     for figure in figures:
         assert f'figures/{figure}.png' in report and (out / 'figures' / f'{figure}.png').stat().st_size > 1000
     assert '> **A quick look** (`rths study --quick`): grids of two values per parameter and 3 plants' in report
@@ -75,6 +76,12 @@ def test_study_report_has_the_maps_the_critical_lines_the_tuning_and_the_monte_c
     compensated = [line for line in report.splitlines() if line.startswith(('| nominal |', '| perturbed |'))]
     assert len(compensated) == 16  # four methods, with NPC and without, nominal and perturbed
     assert all(' 1/1 |' in line for line in compensated[:8])  # 0.2 s: every run stable
+    for servo, plants in (('lag', 3), ('cascade', 9)):  # the platform: the same table, each servo a part of its own
+        part = [line for line in report.splitlines() if line.startswith(f'| platform, {servo} servo, ')]
+        assert len(part) == 16 and all(' 1/1 |' in line for line in part[:8])
+        assert all(f'/{plants} |' in line for line in part[8:])  # 3 servos drawn (the cascade: at 3 drive lags)
+    assert 'the legs\' cascade: its gains designed for stewart.f_n=uniform(8,12)' in report
+    assert report.count('Per DoF (') == 3
     journals = {p: p.stat().st_size for p in out.rglob('results.jsonl')}
     assert len(journals) >= 15
     again = CliRunner().invoke(study, args)  # a rerun resumes: no journal gets a line more

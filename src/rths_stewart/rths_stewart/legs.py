@@ -77,6 +77,18 @@ def legs_lag_constants(p: StewartParams) -> tuple[float, float]:
     return omega * omega, 2.0 * p.zeta * omega
 
 
+def cascade_design(f_n: float, zeta: float, m_leg: float, c_leg: float, tau_drive: float,
+                   k_force: float) -> tuple[float, float, float, float]:
+    """(k_pos, k_vel, k_i,vel, k_i,force) that make the cascade ω²/(s² + 2ζω·s + ω²) behind a force lag τ/k_force.
+
+    The defaults' design (docs/STEWART.md): k_pos = ω/(2ζ), k_vel = 2ζω·m, k_i,vel = k_vel·c/m (the
+    velocity PI's zero on the friction pole), k_i,force = k_force/τ (the force PI's zero on the drive's pole).
+    """
+    omega = 2.0 * math.pi * f_n
+    k_vel = 2.0 * zeta * omega * m_leg
+    return omega / (2.0 * zeta), k_vel, k_vel * c_leg / m_leg, k_force / tau_drive
+
+
 def cascade_gains(p: StewartParams) -> CascadeGains:
     """The cascade's gains and the leg plant's constants, in `CascadeGains`' order."""
     return (p.k_pos, p.k_vel, p.k_i_vel, p.k_force, p.k_i_force, p.m_leg, p.c_leg, p.tau_drive, p.f_drive_max)

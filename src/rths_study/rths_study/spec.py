@@ -9,11 +9,13 @@ values, evenly or geometrically spaced). A Monte Carlo entry is ``normal(mean,sd
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
 import math
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -270,3 +272,23 @@ def plan(base: Parameters, grids: list[str], perturbs: list[str], seed: int = 0,
     if refused:
         raise SweepSpecError([f'{problem} (in the run {where})' for problem, where in refused.items()])
     return Plan(base, tuple(axes), tuple(dists), seed, runs, tuple(cells))
+
+
+def derived(p: Plan, derive: Callable[[Parameters], dict[str, str]]) -> Plan:
+    """``p`` with each cell's overrides extended by ``derive`` of its parameters (values that follow from them).
+
+    The derived values join the cell's overrides, so its id and its row say them; a cell they make
+    invalid is refused as `plan` refuses one.
+    """
+    cells: list[Cell] = []
+    refused: dict[str, str] = {}
+    for cell in p.cells:
+        overrides = cell.overrides + tuple(derive(cell.params).items())
+        try:
+            cells.append(Cell(cell.index, overrides, _apply(p.base, overrides)))
+        except ParameterError as err:
+            for problem in err.problems:
+                refused.setdefault(problem, ', '.join(f'{k}={v}' for k, v in overrides))
+    if refused:
+        raise SweepSpecError([f'{problem} (in the run {where})' for problem, where in refused.items()])
+    return dataclasses.replace(p, cells=tuple(cells))

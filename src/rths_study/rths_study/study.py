@@ -8,8 +8,6 @@ Every map is a sweep in its own folder of the study's folder, so a rerun resumes
 from __future__ import annotations
 
 import json
-import math
-import statistics
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,22 +16,14 @@ from rths_analysis.report import html_page  # the report style of rths paper
 from rths_common.paramfiles import with_overrides
 from rths_common.params import DOFS, Parameters
 from rths_study.errors import SweepIncompleteError, SweepStoreError
-from rths_study.figures import compensation_figure, distributions, label, shown_unit, stability_map
+from rths_study.figures import distributions, label, stability_map
 from rths_study.measures import Row, ended_early
-from rths_study.spec import plan
+from rths_study.spec import derived, plan
 from rths_study.sweep import Outcome, Runner
+from rths_study.tracking import Derive, compensation_section, spread
 from rths_study.tune import GAINS, LAGS, PLANTS, Tuning, tune
 
 Say = Callable[[str], None]
-COMPENSATORS = ('none', 'inverse', 'lead', 'ats')
-"""The compensation methods the study compares (docs/MODEL.md §14)."""
-ACTUATORS = ('transfer.f_n=uniform(8,12)', 'transfer.zeta=uniform(0.49,0.91)')
-"""Issue 20's perturbed actuators: f_n ±20 % and ζ ±30 % about the model's 10 Hz / 0.7, every DoF alike (with the
-delays of `ACTUATOR_DELAYS` as a grid: a delay is a whole number of samples, which a draw is not)."""
-ACTUATOR_DELAYS = (0, 25, 50)
-"""Samples of pure delay before the lag: 0, 2.5 and 5 ms at the study's ΔT."""
-
-
 @dataclass(frozen=True)
 class Layout:
     """The grids of a study: full-size for the report, or small for a quick look (and the tests)."""
@@ -80,9 +70,14 @@ class Study:
         self.maps: dict[str, tuple[Outcome, str, str]] = {}
 
     def sweep(self, name: str, grids: list[str], base: Parameters | None = None, perturbs: list[str] | None = None,
-              runs: int = 1) -> Outcome:
-        """One sweep of the study (resumed if its folder holds it, replaced if it holds another)."""
+              runs: int = 1, derive: Derive | None = None) -> Outcome:
+        """One sweep of the study (resumed if its folder holds it, replaced if it holds another).
+
+        ``derive`` gives each cell parameters that follow from its own (a servo's gains from its f_n and ζ).
+        """
         p = plan(base or self.base, grids, perturbs or [], self.seed, runs)
+        if derive is not None:
+            p = derived(p, derive)
         self.say(f'{name}: {len(p.cells)} runs')
         try:
             outcome = self.runner.sweep(p, self.out / name)
@@ -168,16 +163,6 @@ def critical(rows: list[Row], key: str, condition: dict[str, str]) -> str:
     return f'{diverged[0]:g} (stable up to {max(below):g})' if below else f'{diverged[0]:g}'
 
 
-def spread(rows: list[Row], key: str) -> str:
-    """Median and range of a measure over the stable runs, in the unit the figures draw it in (mm, mrad)."""
-    _, scale = shown_unit(key)
-    values = [scale * r[key] for r in rows
-              if r['verdict'] == 'stable' and isinstance(r[key], float) and math.isfinite(r[key])]
-    if not values:
-        return '–'
-    return f'{statistics.median(values):.4g} ({min(values):.3g}–{max(values):.3g})'
-
-
 def _practice(plants: int) -> str:
     if plants >= 20:
         return 'the benchmark\'s practice: at least 20'
@@ -235,7 +220,7 @@ def run_study(base: Parameters, out: Path, runner: Runner, layout: Layout = FULL
     tuned = with_overrides(base, **{'npc.g_p': json.dumps(list(tuning.g_p)), 'npc.t_lp': json.dumps(list(tuning.t_lp))})
     lines += _critical_section(s, tuned)
     lines += _tuning_section(s, tuning, tuned)
-    lines += _compensation_section(s)
+    lines += compensation_section(s)
     md = out / 'report.md'
     text = '\n'.join(lines) + '\n'
     md.write_text(text, encoding='utf-8')
@@ -294,44 +279,3 @@ def _tuning_section(s: Study, tuning: Tuning, tuned: Parameters) -> list[str]:
              'default and at its tuned gains: median (range) over the stable plants.', '',
              *_mc_table(default_mc.rows, tuned_mc.rows), '',
              '![default gains](figures/montecarlo_default.png)', '', '![tuned gains](figures/montecarlo_tuned.png)', '']
-
-
-def _compensation_section(s: Study) -> list[str]:
-    """Each compensator with and without NPC, on the nominal actuator and on perturbed ones (issue 20)."""
-    methods = f'compensation.method={",".join(COMPENSATORS)}'
-    nominal = s.sweep('compensation_nominal', [methods, 'npc.enabled=true,false'])
-    plants = s.sweep('compensation_plants', [methods, 'npc.enabled=true,false',
-                                             f'transfer.delay={_values(ACTUATOR_DELAYS)}'],
-                     None, list(ACTUATORS), s.layout.plants)
-    compensation_figure(plants.rows, COMPENSATORS, s.figures / 'compensation.png',
-                        title=f'{len(plants.rows) // (2 * len(COMPENSATORS))} perturbed actuators per method: the '
-                              "disc's peak y deviation from its reference")
-    keys = ('deviation_y', 'nrms_track_y', 'nrms_ref_y', 'npc_energy_y', 'J1_x')
-    lines = ['## Tracking compensation', '',
-             'A compensator between q_IP and the actuator (docs/MODEL.md §14; it knows only the nominal 10 Hz / '
-             f'0.7 lag), with NPC and without: on the nominal actuator, then on {s.layout.plants} actuators drawn '
-             f'with seed {s.seed} ({"; ".join(ACTUATORS)}) at each delay of {_values(ACTUATOR_DELAYS)} samples. '
-             'Median (range) over the stable runs; "vs NPC alone" is the median peak y deviation over that of no '
-             'compensator with NPC on the same actuators.', '',
-             '| actuators | method | NPC | stable | vs NPC alone | ' + ' | '.join(label(k) for k in keys) + ' |',
-             '|---|---|---|---|---|' + '---|' * len(keys)]
-    for name, outcome in (('nominal', nominal), ('perturbed', plants)):
-        alone = _median(outcome.rows, 'none', 'true')
-        for method in COMPENSATORS:
-            for npc in ('true', 'false'):
-                rows = [r for r in outcome.rows if r['overrides'].get('compensation.method') == method
-                        and r['overrides'].get('npc.enabled') == npc]
-                stable = sum(r['verdict'] == 'stable' for r in rows)
-                mine = _median(outcome.rows, method, npc)
-                ratio = f'{100 * mine / alone:.1f} %' if mine is not None and alone else '–'
-                lines.append(f'| {name} | {method} | {"on" if npc == "true" else "off"} | {stable}/{len(rows)} | '
-                             f'{ratio} | ' + ' | '.join(spread(rows, k) for k in keys) + ' |')
-    return [*lines, '', '![compensation](figures/compensation.png)', '']
-
-
-def _median(rows: list[Row], method: str, npc: str) -> float | None:
-    """The median peak y deviation of the stable runs of one method with or without NPC (None: none stable)."""
-    values = [r['deviation_y'] for r in rows if r['overrides'].get('compensation.method') == method
-              and r['overrides'].get('npc.enabled') == npc and r['verdict'] == 'stable'
-              and isinstance(r['deviation_y'], float) and math.isfinite(r['deviation_y'])]
-    return statistics.median(values) if values else None

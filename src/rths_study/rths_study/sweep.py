@@ -34,7 +34,8 @@ from rths_study.errors import SweepStoreError
 from rths_study.measures import Row, run_measures
 from rths_study.spec import Cell, Plan
 
-REFERENCE = {'transfer.mode': 'ideal', 'transfer.delay': '0', 'npc.enabled': 'false', 'compensation.method': 'none'}
+REFERENCE = {'transfer.mode': 'ideal', 'transfer.delay': '0', 'npc.enabled': 'false', 'compensation.method': 'none',
+             'run.rig': 'none'}
 """What turns a run's parameters into its reference run's."""
 JOURNAL, MANIFEST = 'results.jsonl', 'sweep.json'
 CODE_PACKAGES = ('rths_common', 'rths_num', 'rths_exp', 'rths_npc', 'rths_comp', 'rths_transfer', 'rths_safety',
