@@ -109,6 +109,7 @@
       servo: lag                # lag | cascade
       f_n: 10.0                 # Hz, lag servo
       zeta: 0.7                 # lag servo
+      delay: 0                  # samples, the legs' setpoints late by this before their servo (either servo)
       k_pos: 44.879895051282765 # 1/s, cascade position P = omega/(2 zeta)
       k_vel: 175.92918860102841 # N s/m, cascade velocity PI = 2 zeta omega m_leg
       k_i_vel: 1759.2918860102842 # N/m, = k_vel c_leg/m_leg (its zero cancels the friction pole)

@@ -170,3 +170,17 @@ def test_what_the_fast_engine_does_not_run_it_refuses_by_name():
         simulate_rig(platform('npc', 'lag', False, 'run.t_stop=0.01', 'stewart.backend=udp://127.0.0.1:9'))
     with pytest.raises(FastEngineError, match='ideal sensor'):
         simulate_rig(platform('npc', 'lag', False, 'run.t_stop=0.01', 'stewart.sensor_noise_force=0.1'))
+
+
+@pytest.mark.parametrize(('servo', 'extra'), [('lag', ('stewart.f_n=12', 'stewart.zeta=0.5')),
+                                              ('cascade', ('compensation.method=ats', 'compensation.ats.warmup=0.1'))])
+def test_the_legs_setpoint_delay_equals_the_scalar_engine(servo, extra):
+    """stewart.delay: the servo gets each setpoint 5 ms late, in both engines alike; and it is not the undelayed run."""
+    params = platform('npc', servo, True, SHORT, 'stewart.delay=50', *extra)
+    expected, sim = scalar(params)
+    fast = simulate_rig(params)
+    assert sim.divergence is None and sim.safety_stop is None and fast.safety_stop is None
+    assert fast.rows.shape == expected.shape
+    assert np.array_equal(fast.rows, expected)
+    undelayed = simulate_rig(platform('npc', servo, True, SHORT, *extra))
+    assert np.abs(undelayed.topic('ip/actual') - fast.topic('ip/actual')).max() > 1e-4

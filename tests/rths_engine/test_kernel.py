@@ -219,7 +219,7 @@ def test_the_rig_kernel_runs_the_physics_modules_own_functions():
      'compensation.ats.warmup=0'),
     ('run.t_stop=0.003', 'stewart.servo=cascade', 'run.exchange_every=3', 'compensation.method=lead',
      'compensation.lead.order=3'),
-    ('run.t_stop=0.002', 'stewart.servo=lag', 'compensation.method=ilc'),
+    ('run.t_stop=0.002', 'stewart.servo=lag', 'compensation.method=ilc', 'stewart.delay=7'),
 ])
 def test_the_rig_kernel_computes_nothing_itself(extra):
     """run_rig_kernel in plain Python over values it cannot compute with gives the compiled kernel's doubles."""
@@ -233,6 +233,8 @@ def test_the_rig_kernel_computes_nothing_itself(extra):
                                                                                           plain)):
         signals[name] = np.empty((58 if params.compensation.method == 'none' else 61, params.run.exchanges))
         ff = np.array([[values(1e-6)] * 3] * params.run.exchanges, dtype=object if name == 'python' else np.float64)
-        outcome = func(values(run), values(models), values(rig), values(first), signals[name], np.zeros(5), ff)
+        late = np.empty((params.stewart.delay + 1, 6), dtype=object if name == 'python' else np.float64)
+        late[:] = [values(v) for v in first[8]]
+        outcome = func(values(run), values(models), values(rig), values(first), signals[name], np.zeros(5), ff, late)
         assert outcome == (params.run.exchanges, kernel_rig.COMPLETED, -1, 0)
     assert np.array_equal(signals['python'], signals['compiled'])

@@ -179,3 +179,31 @@ def test_the_platform_twist_solves_the_leg_rates_to_rounding():
         jac = np.array(platform.kinematics.jacobian(platform.solution.pose))
         worst = max(worst, float(np.max(np.abs(jac @ np.array(platform.twist()) - rates)) / np.max(np.abs(rates))))
     assert worst < 1e-13
+
+
+@pytest.mark.parametrize('servo', ['lag', 'cascade'])
+def test_the_legs_get_their_setpoints_delay_samples_late(servo):
+    """stewart.delay = n: the rig twin's legs move as the undelayed twin's, n samples later (the lag exactly)."""
+    from rths_common.planar import through_pose_codec
+    from rths_num.interface import interface_pose
+    from rths_stewart.rig import Driver
+    from rths_stewart.rig_twin import RigTwin
+
+    n = 7
+    plain = scenario('npc', 'run.rig=stewart', f'stewart.servo={servo}')
+    late = scenario('npc', 'run.rig=stewart', f'stewart.servo={servo}', f'stewart.delay={n}')
+    num = plain.num
+    start = Driver(plain, through_pose_codec(interface_pose(num.x_0, num.y_0, num.phi_0, num.r))).solution.lengths
+    twins = RigTwin(plain, start), RigTwin(late, start)
+    legs: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
+    for _ in range(40):
+        for twin, seen in zip(twins, legs, strict=True):
+            twin.step([v + 1e-3 for v in start], 1)
+            seen.append(np.array(twin.legs()))
+    assert all(np.array_equal(legs[1][k], legs[1][0]) for k in range(n))  # still at rest while the step is on its way
+    assert not np.array_equal(legs[0][n], legs[0][0])
+    shifted = np.abs(np.array(legs[1][n:]) - np.array(legs[0][:-n])).max()
+    if servo == 'lag':
+        assert shifted == 0.0
+    else:  # the cascade's legs carry the specimen's loads, which move with the platform: nearly, not exactly
+        assert shifted < 1e-2 * 1e-3

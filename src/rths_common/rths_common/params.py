@@ -168,6 +168,8 @@ class StewartParams:
                                           "'cascade' P-PI-PI on the leg plant")
     f_n: float = _p('Hz', 'natural frequency of the lag servo (every leg)', 'positive')
     zeta: float = _p('1', 'damping ratio of the lag servo (every leg)', 'non_negative')
+    delay: int = _p('samples', "pure delay of the legs' setpoints before their servo (every leg; the controller's "
+                    'transport delay), in the loop; the moves outside it are not delayed', 'non_negative')
     k_pos: float = _p('1/s', 'cascade: position P gain, leg speed command per metre of length error', 'positive')
     k_vel: float = _p('N·s/m', 'cascade: velocity PI, proportional gain (force per m/s)', 'non_negative')
     k_i_vel: float = _p('N/m', 'cascade: velocity PI, integral gain', 'non_negative')

@@ -99,7 +99,7 @@ def rig_setup(params: Parameters) -> tuple[RigRun, RigModels, RigConstants, RigS
     _, rig_warns, rig_holds, rig_hards = supervisor.rig_limits()
     _, command_warns, command_holds, command_hards = supervisor.command_limits()
     run: RigRun = (r.dt, r.dt_exchange, r.state_bound, r.exchange_every, r.steps, r.exchange_ns, params.npc.enabled,
-                   params.safety.enabled, cascade, FRESH_EVERY, params.compensation.method != 'none')
+                   params.safety.enabled, cascade, FRESH_EVERY, params.compensation.method != 'none', p.delay)
     rig: RigConstants = (a, b, kinematics.tol, kinematics.iterations, kinematics.cond_max, kinematics.lows,
                          kinematics.highs, mount.world_of_base[0], mount.d_ip, mount.offset_t, mount.base_of_world[0],
                          mount.offset, chain.d_s_ip, chain.weight, driver.tare.offset, legs_lag_constants(p),
@@ -183,7 +183,10 @@ def simulate_rig(params: Parameters) -> FastRigRun:
         return FastRigRun(np.empty((width, 0)), topics, 0, None, None, params.run.exchange_every, params.run.dt)
     signals = np.empty((width, params.run.exchanges), dtype=np.float64)
     out = np.empty(5, dtype=np.float64)
-    written, outcome, sample, detail = rig_kernel()(run, models, rig, start, signals, out, feedforward_of(params))
+    late = np.empty((params.stewart.delay + 1, 6), dtype=np.float64)
+    late[:] = start[8]  # the setpoints the legs rest at: what the servo gets until the first is delay samples old
+    written, outcome, sample, detail = rig_kernel()(run, models, rig, start, signals, out, feedforward_of(params),
+                                                    late)
     stop: SafetyStopError | None = None
     refusal: RthsError | None = None
     if outcome == STOPPED:

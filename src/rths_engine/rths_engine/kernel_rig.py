@@ -43,8 +43,9 @@ if TYPE_CHECKING:
 
     Array = npt.NDArray[np.float64]
 
-RigRun = tuple[float, float, float, int, int, int, bool, bool, bool, int, bool]
-"""(ΔT, T_x, state bound, N, steps, T_x in ns, NPC on, supervisor on, cascade servo, FK fresh every, compensated)."""
+RigRun = tuple[float, float, float, int, int, int, bool, bool, bool, int, bool, int]
+"""(ΔT, T_x, state bound, N, steps, T_x in ns, NPC on, supervisor on, cascade servo, FK fresh every, compensated,
+the legs' setpoints' delay in samples)."""
 RigModels = tuple[Any, ...]
 """The excitation's, the disc's, the specimen's, the NPC channels' and the compensator's constants per DoF
 (`rths_engine.fast.constants`)."""
@@ -58,16 +59,18 @@ leg's stroke; the driver's FK of the measured legs failed (an abort); the virtua
 
 
 def run_rig_kernel(run: RigRun, k: RigModels, rig: RigConstants, s: RigStart, rec: Array, out: Array,
-                   feedforward: Array) -> tuple[int, int, int, int]:
+                   feedforward: Array, late: Array) -> tuple[int, int, int, int]:
     """One run; rec[c, j] gets value c of the rig's row (`rths_engine.fast_rig.rig_topics`) at exchange j.
 
     ``feedforward`` is ILC's correction u(j) per exchange (x, y, φ), one row of zeros for another method.
+    ``late`` is the legs' delay line (``stewart.delay`` + 1 rows of six, every row the start's setpoints):
+    the servo gets at sample m the setpoints written at m − delay.
 
     Returns (exchanges written, outcome, its sample, its detail: the limit's index for `STOPPED` (its
     level in out[0], value in out[1]), the leg for `REFUSED_STROKE` (its length in out[1]), the FK outcome
     of a fault); out[2:5] the command of the exchange that stopped.
     """
-    dt, t_x, bound, n_x, steps, exchange_ns, npc_on, safety_on, cascade, fresh_every, comp_on = run
+    dt, t_x, bound, n_x, steps, exchange_ns, npc_on, safety_on, cascade, fresh_every, comp_on, delay = run
     exc_k, disc_k, spec_k, npc_k, comp_k = k
     (a, b, tol, iterations, cond_max, lows, highs, t_wb, d_ip, offset_t, p_mount, offset, d_s_ip, weight, tare,
      lag_k, cascade_k, home, q_start, rig_limits, command_limits) = rig
@@ -81,7 +84,7 @@ def run_rig_kernel(run: RigRun, k: RigModels, rig: RigConstants, s: RigStart, re
     f_0 = (0.0, 0.0, 0.0)
     last_exchange = steps // n_x
     last_ip = last_actual = q_actual = f_m = f_npc = q_ip_rx = f_0
-    level, index, lengths = 0, -1, legs
+    level, index, lengths, length = 0, -1, legs, late.shape[0]
     comp_x, comp_y, comp_phi = (comp_start(q_start[0], comp_k[0]), comp_start(q_start[1], comp_k[1]),
                                 comp_start(q_start[2], comp_k[2]))
     for j in range(last_exchange + 1):
@@ -173,8 +176,11 @@ def run_rig_kernel(run: RigRun, k: RigModels, rig: RigConstants, s: RigStart, re
         if leg:
             out[1] = setpoints[leg - 1]
             return (j + 1, DIVERGED, diverged, 0) if diverged >= 0 else (j + 1, REFUSED_STROKE, k_j, leg)
-        commanded = setpoints
         for _ in range(n_x):  # the virtual rig: legs, beam, FK of the legs and the specimen, sample by sample
+            slot, due = sample % length, (sample - delay) % length
+            late[slot, 0], late[slot, 1], late[slot, 2] = setpoints[0], setpoints[1], setpoints[2]
+            late[slot, 3], late[slot, 4], late[slot, 5] = setpoints[3], setpoints[4], setpoints[5]
+            commanded = (late[due, 0], late[due, 1], late[due, 2], late[due, 3], late[due, 4], late[due, 5])
             if cascade:
                 cascade_legs = legs_cascade_step(cascade_legs, commanded, loads, cascade_k, dt)
                 lengths = (cascade_legs[0][0], cascade_legs[1][0], cascade_legs[2][0], cascade_legs[3][0],

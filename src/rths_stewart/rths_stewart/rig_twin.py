@@ -11,6 +11,7 @@ The `sim` backend and `rig_emulator` both run this class, and `RampLegs` for the
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
 
 from rths_common.params import Parameters
@@ -42,7 +43,7 @@ class RigTwin:
     sample (`DivergedError`, docs/MODEL.md §10). Readings: `legs`, `sensor_reading`, `specimen`.
     """
 
-    __slots__ = ('platform', 'exp', 'chain', 'sensor', 'sample', 'f_ip', '_dt', '_bound', '_cascade', '_loads')
+    __slots__ = ('platform', 'exp', 'chain', 'sensor', 'sample', 'f_ip', '_dt', '_bound', '_cascade', '_loads', '_late')
 
     def __init__(self, params: Parameters, lengths: Sequence[float]) -> None:
         p, run, g = params.stewart, params.run, params.world.g
@@ -56,6 +57,9 @@ class RigTwin:
         self.f_ip: Wrench2 = self.exp.measure_moving(q_actual, rate)
         self._loads = self.leg_loads()
         self.platform.rest_under(self._loads)
+        at_rest = tuple(self.platform.setpoints)
+        self._late: deque[tuple[float, ...]] | None = deque([at_rest] * p.delay) if p.delay else None
+        """``stewart.delay`` samples of setpoints on their way to the servo, oldest first (at first the start's)."""
 
     @property
     def loads(self) -> Vec6:
@@ -74,10 +78,16 @@ class RigTwin:
                          platform.solution.inverse)
 
     def step(self, setpoints: Sequence[float], samples: int) -> None:
-        """Hold ``setpoints`` (m) for ``samples`` samples: legs and beam advance together, sample by sample."""
-        platform, exp, dt, bound = self.platform, self.exp, self._dt, self._bound
+        """Hold ``setpoints`` (m) for ``samples`` samples: legs and beam advance together, sample by sample.
+
+        With ``stewart.delay`` = n the servo gets, at each sample, the setpoints written n samples before.
+        """
+        platform, exp, dt, bound, late = self.platform, self.exp, self._dt, self._bound, self._late
         platform.command(setpoints)
         for _ in range(samples):
+            if late is not None:
+                late.append(tuple(setpoints))
+                platform.command(late.popleft())
             platform.advance(self._loads, dt)
             exp.advance(dt)
             self.sample += 1
