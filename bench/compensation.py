@@ -12,10 +12,9 @@ Prints, each measured in this one run:
 
 With ``--rig stewart`` the same on the Stewart platform's loop (the fast rig engine, its supervisor
 off), for each leg servo of ``--servo`` (default both): the perturbed actuator is the legs' servo,
-every leg alike (docs/MODEL.md §14): the lag's f_n ±20 % and ζ ±30 % (the rig twin has no pure
-delay); the cascade's gains designed for such an f_n and ζ (`rths_stewart.legs.cascade_design`) and
-its drive's time constant τ of 0.5–5 ms (the force loop that lag). The cost is inside the rig's
-driver.
+every leg alike (docs/MODEL.md §14): the lag's f_n ±20 % and ζ ±30 %, the cascade's gains designed
+for such an f_n and ζ (`rths_stewart.legs.cascade_design`), and a delay of the setpoints of 0–5 ms
+(``stewart.delay``, whole samples). The cost is inside the rig's driver.
 
 Targets (issue 20): nominal ``inverse`` without NPC stable with peak y deviation ≤ 0.01 mm; over
 the perturbed plants at least one method stable on 20/20 with NPC, its median peak y deviation
@@ -66,16 +65,15 @@ def plants(count: int, seed: int, dt: float) -> list[Plant]:
     return drawn
 
 
-def servos(count: int, seed: int) -> list[Plant]:
-    """The legs' servo, every leg alike: f_n ±20 %, ζ ±30 %; the cascade designed for them, its drive τ 0.5–5 ms."""
+def servos(count: int, seed: int, dt: float) -> list[Plant]:
+    """The legs' servo, every leg alike: f_n ±20 %, ζ ±30 % (the cascade designed for them), 0–5 ms late; seeded."""
     rng = random.Random(seed)
     drawn = []
     for _ in range(count):
         f_n, zeta = 10.0 * (1.0 + rng.uniform(-0.2, 0.2)), 0.7 * (1.0 + rng.uniform(-0.3, 0.3))
-        tau = rng.uniform(0.5e-3, 5e-3)
-        plant = {'stewart.f_n': repr(f_n), 'stewart.zeta': repr(zeta)}
+        delay = round(rng.uniform(0.0, 5e-3) / dt)
+        plant = {'stewart.f_n': repr(f_n), 'stewart.zeta': repr(zeta), 'stewart.delay': repr(delay)}
         if LOOP.get('stewart.servo') == 'cascade':
-            plant['stewart.tau_drive'] = repr(tau)
             plant.update(cascade_designed(with_overrides(scenario('npc'), **plant)))
         drawn.append(plant)
     return drawn
@@ -101,7 +99,8 @@ def nominal(reference: np.ndarray) -> None:
 
 
 def monte_carlo(count: int, seed: int, reference: np.ndarray) -> None:
-    drawn = servos(count, seed) if LOOP else plants(count, seed, scenario('npc').run.dt)
+    dt = scenario('npc').run.dt
+    drawn = servos(count, seed, dt) if LOOP else plants(count, seed, dt)
     print(f'\n{count} perturbed plants (seed {seed}): stable, median / worst peak y deviation (mm), '
           'median ratio to NPC alone on the same plant')
     for base in ('no_npc', 'npc'):

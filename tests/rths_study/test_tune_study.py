@@ -76,10 +76,10 @@ def test_study_report_has_the_maps_the_critical_lines_the_tuning_and_the_monte_c
     compensated = [line for line in report.splitlines() if line.startswith(('| nominal |', '| perturbed |'))]
     assert len(compensated) == 16  # four methods, with NPC and without, nominal and perturbed
     assert all(' 1/1 |' in line for line in compensated[:8])  # 0.2 s: every run stable
-    for servo, plants in (('lag', 3), ('cascade', 9)):  # the platform: the same table, each servo a part of its own
+    for servo, plants in (('lag', 9), ('cascade', 9)):  # the platform: the same table, each servo a part of its own
         part = [line for line in report.splitlines() if line.startswith(f'| platform, {servo} servo, ')]
         assert len(part) == 16 and all(' 1/1 |' in line for line in part[:8])
-        assert all(f'/{plants} |' in line for line in part[8:])  # 3 servos drawn (the cascade: at 3 drive lags)
+        assert all(f'/{plants} |' in line for line in part[8:])  # 3 servos drawn, each at 3 delays
     assert 'the legs\' cascade: its gains designed for stewart.f_n=uniform(8,12)' in report
     assert report.count('Per DoF (') == 3
     journals = {p: p.stat().st_size for p in out.rglob('results.jsonl')}

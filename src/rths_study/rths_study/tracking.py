@@ -30,11 +30,10 @@ ACTUATORS = ('transfer.f_n=uniform(8,12)', 'transfer.zeta=uniform(0.49,0.91)')
 """Issue 20's perturbed actuators: f_n ±20 % and ζ ±30 % about the model's 10 Hz / 0.7, every DoF alike (with the
 delays of `ACTUATOR_DELAYS` as a grid: a delay is a whole number of samples, which a draw is not)."""
 ACTUATOR_DELAYS = (0, 25, 50)
-"""Samples of pure delay before the lag: 0, 2.5 and 5 ms at the study's ΔT."""
+"""Samples of pure delay before the lag (on the platform: of the legs' setpoints, ``stewart.delay``): 0, 2.5 and 5 ms
+at the study's ΔT."""
 SERVOS = ('stewart.f_n=uniform(8,12)', 'stewart.zeta=uniform(0.49,0.91)')
 """The legs' servo perturbed alike on the platform: f_n ±20 %, ζ ±30 % (the cascade's gains designed for them)."""
-DRIVE_LAGS = (0.0005, 0.0025, 0.005)
-"""The cascade's drive time constant τ (s), the force loop a lag of τ/k_force: 0.5 (the default), 2.5 and 5 ms."""
 KEYS = ('deviation_y', 'J3_y', 'J2_y', 'J5_y', 'J4_y', 'npc_energy_y')
 """The section's table: fidelity first (the disc's peak y deviation), then y's peak and RMS tracking error (J3,
 J2: q'_IP against q_IP) and reference error (J5, J4: q'_IP against the reference's), NPC's energy."""
@@ -44,7 +43,7 @@ Derive = Callable[[Parameters], dict[str, str]]
 
 
 def cascade_designed(params: Parameters) -> dict[str, str]:
-    """The cascade's gains for the cell's servo f_n, ζ and drive τ (`rths_stewart.legs.cascade_design`)."""
+    """The cascade's gains for the cell's servo f_n and ζ (`rths_stewart.legs.cascade_design`, its drive as it is)."""
     p = params.stewart
     k_pos, k_vel, k_i_vel, k_i_force = cascade_design(p.f_n, p.zeta, p.m_leg, p.c_leg, p.tau_drive, p.k_force)
     return {'stewart.k_pos': repr(k_pos), 'stewart.k_vel': repr(k_vel), 'stewart.k_i_vel': repr(k_i_vel),
@@ -61,7 +60,7 @@ class Part:
     overrides: dict[str, str]
     perturbs: tuple[str, ...]
     grids: tuple[str, ...]
-    """Perturbed on a grid (each with every draw): a delay, a drive's time constant."""
+    """Perturbed on a grid (each with every draw): the delay."""
     what: str
     """The perturbed actuator in words, for the report."""
     derive: Derive | None = None
@@ -70,17 +69,18 @@ class Part:
 
 def parts() -> tuple[Part, ...]:
     """The Cartesian twin, then the platform with its lag servo and with its cascade (docs/MODEL.md §14)."""
-    delays = f'transfer.delay={",".join(str(d) for d in ACTUATOR_DELAYS)}'
+    samples = ",".join(str(d) for d in ACTUATOR_DELAYS)
     platform = {'run.rig': 'stewart', 'stewart.backend': 'sim', 'safety.enabled': 'false'}
+    late = f'at each delay of {samples} samples'
     return (
-        Part('compensation', 'Cartesian twin', {}, ACTUATORS, (delays,),
-             f'the actuator twin\'s lag: {"; ".join(ACTUATORS)}, at each delay of {delays.split("=")[1]} samples'),
-        Part('compensation_platform_lag', 'platform, lag servo', {**platform, 'stewart.servo': 'lag'}, SERVOS, (),
-             f'the legs\' lag servo: {"; ".join(SERVOS)} (the rig twin has no pure delay)'),
+        Part('compensation', 'Cartesian twin', {}, ACTUATORS, (f'transfer.delay={samples}',),
+             f'the actuator twin\'s lag: {"; ".join(ACTUATORS)}, {late}'),
+        Part('compensation_platform_lag', 'platform, lag servo', {**platform, 'stewart.servo': 'lag'}, SERVOS,
+             (f'stewart.delay={samples}',), f'the legs\' lag servo: {"; ".join(SERVOS)}, {late} of the setpoints'),
         Part('compensation_platform_cascade', 'platform, cascade servo', {**platform, 'stewart.servo': 'cascade'},
-             SERVOS, (f'stewart.tau_drive={",".join(repr(t) for t in DRIVE_LAGS)}',),
-             f'the legs\' cascade: its gains designed for {"; ".join(SERVOS)}, at each drive time constant of '
-             f'{", ".join(f"{1e3 * t:g}" for t in DRIVE_LAGS)} ms (its force loop that lag)', cascade_designed))
+             SERVOS, (f'stewart.delay={samples}',),
+             f'the legs\' cascade: its gains designed for {"; ".join(SERVOS)}, {late} of the setpoints',
+             cascade_designed))
 
 
 def spread(rows: list[Row], key: str) -> str:
