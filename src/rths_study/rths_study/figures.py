@@ -180,7 +180,7 @@ def distributions(rows: list[Row], path: Path, measures: tuple[str, ...] = DISTR
 
 
 def compensation_figure(rows: list[Row], methods: tuple[str, ...], path: Path, title: str = '') -> Path:
-    """Per compensation method, with and without NPC: the peak y deviation of each stable run, and how many diverged."""
+    """Per method, with and without NPC: the peak y deviation of each stable run, how many diverged or stopped."""
     fig, ax = plt.subplots(figsize=(MIN_WIDTH, 4.5), constrained_layout=True)
     _, scale = shown_unit('deviation_y')
     for offset, (npc, colour) in enumerate((('true', 'tab:blue'), ('false', 'tab:orange'))):
@@ -192,10 +192,10 @@ def compensation_figure(rows: list[Row], methods: tuple[str, ...], path: Path, t
             x = i + (offset - 0.5) * 0.35
             ax.scatter([x] * len(values), values, s=12, color=colour, alpha=0.7,
                        label=('with NPC' if npc == 'true' else 'without NPC') if i == 0 else None)
-            diverged = len(chosen) - len(values)
-            if diverged:
-                ax.annotate(f'{diverged} diverged', (x, 1.0), xycoords=('data', 'axes fraction'), ha='center',
-                            va='bottom', fontsize=8, color='tab:red')
+            ended = [(sum(r['verdict'] == v for r in chosen), v) for v in ('diverged', 'stopped')]
+            if any(n for n, _ in ended):  # a platform's run can stop too: a leg commanded past its stroke
+                ax.annotate(', '.join(f'{n} {v}' for n, v in ended if n), (x, 1.0), xycoords=('data', 'axes fraction'),
+                            ha='center', va='bottom', fontsize=8, color='tab:red')
     ax.set_yscale('log')
     ax.set_xticks(range(len(methods)), methods)
     ax.set_ylabel(label('deviation_y'))
