@@ -48,7 +48,8 @@ def test_study_report_has_the_maps_the_critical_lines_the_tuning_and_the_monte_c
                     '## Tracking compensation'):
         assert section in report
     figures = ('exchange_gp_x', 'exchange_gp_y', 'exchange_gp_phi', 'fn_zeta_npc_true', 'fn_zeta_npc_false',
-               'delay_gp', 'montecarlo_default', 'montecarlo_tuned', 'compensation', 'compensation_ilc')
+               'delay_gp', 'montecarlo_default', 'montecarlo_tuned', 'compensation', 'compensation_platform_lag',
+               'compensation_platform_cascade', 'compensation_ilc')
     for figure in figures:
         assert f'figures/{figure}.png' in report and (out / 'figures' / f'{figure}.png').stat().st_size > 1000
     assert '> **A quick look** (`rths study --quick`): grids of two values per parameter and 3 plants' in report
@@ -77,6 +78,15 @@ def test_study_report_has_the_maps_the_critical_lines_the_tuning_and_the_monte_c
     assert all(' 1/1 |' in line for line in compensated[:8])  # 0.2 s: every run stable
     assert all(' 3/3 |' in line for line in compensated[8:16])  # the quick look's 3 actuators
     assert '### ILC, error per trial' in report and (out / 'compensation' / 'table.csv').is_file()
+    for servo in ('lag', 'cascade'):  # the platform: the same tables, each servo a part of its own
+        part = [line for line in report.splitlines() if line.startswith(f'| platform, {servo} servo, ')]
+        assert len(part) == 32 and all(' 1/1 |' in line for line in part[:8])
+        assert all('/3 |' in line for line in part[8:16])  # the quick look's 3 servos drawn
+        assert f'### Stewart platform, {servo} servo' in report
+        assert f'#### Benchmark criteria, y (platform, {servo} servo)' in report
+    assert "the legs' cascade, its gains designed for each drawn f_n and ζ" in report
+    assert 'stewart.f_n=uniform(8,12); stewart.zeta=uniform(0.49,0.91); stewart.delay=integers(0,50)' in report
+    assert "The Stewart platform's part" not in report  # that line is rths paper's, which has no platform part
     journals = {p: p.stat().st_size for p in out.rglob('results.jsonl')}
     assert len(journals) >= 15
     again = CliRunner().invoke(study, args)  # a rerun resumes: no journal gets a line more
