@@ -12,6 +12,7 @@
   <exec_depend>rths_exp</exec_depend>
   <exec_depend>rths_engine</exec_depend>
   <exec_depend>rths_comp</exec_depend>
+  <exec_depend>rths_stewart</exec_depend>
   <exec_depend>rths_analysis</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

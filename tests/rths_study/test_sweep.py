@@ -265,8 +265,10 @@ def test_cells_that_share_a_reference_key_have_the_same_reference_run(rig):
 
     base = scenario('npc', 'run.t_stop=0.2', *(['run.rig=stewart', 'safety.enabled=false'] if rig == 'stewart' else []))
     shared = plan(base, ['npc.g_p=0,800', 'transfer.f_n=8,12', 'transfer.zeta=0.5',
-                         'compensation.method=none,lead,ats', 'npc.t_lp=0.01,0.05', 'transfer.delay=0,20'], []).cells
+                         'compensation.method=none,lead,ats', 'npc.t_lp=0.01,0.05', 'transfer.delay=0,20',
+                         'stewart.f_n=8,12', 'stewart.delay=0,20'], []).cells
     assert len({reference_key(c.params) for c in shared}) == 1
+    assert {reference_of(c.params).run.rig for c in shared} == {'none'}  # a platform run's: the disc, ideal actuator
     first = simulate_loop(reference_of(shared[0].params)).rows
     for cell in (shared[-1], shared[len(shared) // 2]):
         assert np.array_equal(simulate_loop(reference_of(cell.params)).rows, first), cell.overrides
