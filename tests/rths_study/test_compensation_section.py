@@ -188,3 +188,13 @@ def test_the_figures_are_embedded_and_legible(report):
     assert all(png_width(path) >= MIN_WIDTH_PX for path in saved.paths)
     assert read_page(out / 'report.html').images == ['compensation', 'ILC']
     assert (out / 'report.html').read_text(encoding='utf-8').count('src="data:image/png;base64,') == 2
+
+
+def test_without_the_platform_the_section_says_where_its_part_is(report):
+    """rths paper's section is the twin's: a line names `rths study` for the platform's, and no platform part runs."""
+    out, lines, _ = report
+    (said,) = [line for line in lines if line.startswith("The Stewart platform's part")]
+    assert "is in `rths study`'s report" in said and f'{PLANTS} perturbed servos each' in said
+    assert not any(line.startswith('### Stewart platform') for line in lines)
+    assert sorted(p.name for p in (out / FOLDER).iterdir() if p.is_dir() and not p.name.startswith('ilc')) == \
+        ['nominal', 'perturbed']

@@ -256,7 +256,7 @@ def table_lines(part: Part, nominal: list[Group], perturbed: list[Group], dt: fl
                   f'{cell(g, "deviation_y", spread=True)} | {_versus(g, alone)} | '
                   + ' | '.join(cell(g, k) for k in list(SHOWN)[1:]) + ' |' for g in gs]
     return [*lines, '', *verdicts(nominal, perturbed, dt, part.section), '',
-            f'![{part.title}](figures/{part.figure}.png)', '']
+            f'![{part.figure}](figures/{part.figure}.png)', '']
 
 
 def section(base: Parameters, out: Path, runner: Runner, plants: int = PLANTS, trials: int = TRIALS, seed: int = 0,
