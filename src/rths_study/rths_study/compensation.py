@@ -246,7 +246,7 @@ def part_groups(runner: Runner, base: Parameters, folder: Path, part: Part, plan
                          seed, say, part.derive), part.actuators('perturbed')))
 
 
-def table_lines(part: Part, nominal: list[Group], perturbed: list[Group], dt: float, plants: int) -> list[str]:
+def table_lines(part: Part, nominal: list[Group], perturbed: list[Group], dt: float) -> list[str]:
     """A part's main table (the y DoF's), its words on which methods diverge where, its figure."""
     lines = [f'| actuators | method | NPC | stable | {SHOWN["deviation_y"]} | vs NPC alone | '
              + ' | '.join(list(SHOWN.values())[1:]) + ' |', '|---|---|---|---|' + '---|' * (len(SHOWN) + 1)]
@@ -299,15 +299,16 @@ def section(base: Parameters, out: Path, runner: Runner, plants: int = PLANTS, t
              'deviation over that of no compensator with NPC on the same actuators; E_NPC: the energy NPC adds. '
              'Every DoF, every range, every measure: '
              f'[{FOLDER}/table.csv]({FOLDER}/table.csv).', '',
-             *table_lines(twin, nominal, perturbed, base.run.dt, plants),
+             *table_lines(twin, nominal, perturbed, base.run.dt),
              *criteria_lines([*nominal, *perturbed])]
     if not platforms:
         lines += ['', 'The Stewart platform\'s part (each method on the rig\'s loop with its lag servo and with its '
-                  f'cascade, {plants} perturbed servos each) is in `rths study`\'s report: its Monte Carlo on the '
-                  'fast rig engine takes minutes.']
+                  f'cascade, {plants} perturbed servos each) is in `rths study`\'s report: its '
+                  f'{2 * len(COMPENSATORS) * 2 * (plants + 1)} runs of the rig\'s loop take a minute and more (the '
+                  'first time, the fast rig engine\'s compile too).']
     for part, nominal, perturbed in platforms:
         lines += ['', *platform_lines(base, part, plants, seed), '',
-                  *table_lines(part, nominal, perturbed, base.run.dt, plants),
+                  *table_lines(part, nominal, perturbed, base.run.dt),
                   *criteria_lines([*nominal, *perturbed], f'Benchmark criteria, y ({part.title})', '####')]
     return [*lines, '', *ilc_lines(ilc, trials), '', '![ILC](figures/compensation_ilc.png)', '']
 
