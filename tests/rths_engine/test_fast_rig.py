@@ -10,6 +10,8 @@ from rths_engine.fast import COMPENSATED, RECORD
 from rths_engine.fast_rig import as_fast_run, rig_topics, simulate_rig
 from tests.support import scenario
 
+pytestmark = pytest.mark.usefixtures('rig_kernel_compiled')  # compiled once, not by two workers at once
+
 SHORT = 'run.t_stop=0.3'
 
 
