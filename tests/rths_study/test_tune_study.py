@@ -49,7 +49,8 @@ def test_study_report_has_the_maps_the_critical_lines_the_tuning_and_the_monte_c
         assert section in report
     figures = ('exchange_gp_x', 'exchange_gp_y', 'exchange_gp_phi', 'fn_zeta_npc_true', 'fn_zeta_npc_false',
                'delay_gp', 'montecarlo_default', 'montecarlo_tuned', 'compensation', 'compensation_platform_lag',
-               'compensation_platform_cascade', 'compensation_ilc')
+               'compensation_platform_cascade', 'compensation_ilc', 'compensation_platform_lag_ilc',
+               'compensation_platform_cascade_ilc')
     for figure in figures:
         assert f'figures/{figure}.png' in report and (out / 'figures' / f'{figure}.png').stat().st_size > 1000
     assert '> **A quick look** (`rths study --quick`): grids of two values per parameter and 3 plants' in report
@@ -84,6 +85,9 @@ def test_study_report_has_the_maps_the_critical_lines_the_tuning_and_the_monte_c
         assert all('/3 |' in line for line in part[8:16])  # the quick look's 3 servos drawn
         assert f'### Stewart platform, {servo} servo' in report
         assert f'#### Benchmark criteria, y (platform, {servo} servo)' in report
+        ilc = report.split(f'#### ILC, error per trial (platform, {servo} servo)')[1].split('\n\n')[2].splitlines()
+        assert [line.split('|')[1].strip() for line in ilc[2:]] == ['1', '2', '3']  # the quick look's 3 trials
+        assert all(float(line.split('|')[2]) > 0 for line in ilc[2:])  # the rig's own peak y deviation per trial
     assert "the legs' cascade, its gains designed for each drawn f_n and ζ" in report
     assert 'stewart.f_n=uniform(8,12); stewart.zeta=uniform(0.49,0.91); stewart.delay=integers(0,50)' in report
     assert "The Stewart platform's part" not in report  # that line is rths paper's, which has no platform part

@@ -27,6 +27,7 @@ from rths_common.params import Parameters
 from rths_comp.ilc import save_correction
 from rths_study.ilc_trials import COLUMNS, identified, trial_errors
 from rths_study.ilc_trials import next_correction as learned_correction
+from rths_study.sweep import reference_of
 
 
 def trial_names(trials: int) -> list[str]:
@@ -97,8 +98,7 @@ def ilc(scenario: str | None, params_files: tuple[Path, ...], overrides: tuple[s
     """Iterative learning control: repeated trials, each a run folder, the correction learned from the last."""
     params, files = resolve_parameters(scenario, params_files, (*overrides, 'compensation.method=ilc'), config_dir)
     try:
-        reference_params = with_overrides(params, **{'transfer.mode': 'ideal', 'transfer.delay': '0',
-                                                     'npc.enabled': 'false', 'compensation.method': 'none'})
+        reference_params = reference_of(params)  # the ideal Cartesian loop without NPC, as a sweep's
     except ParameterError as err:
         raise UsageFailure(str(err)) from err
     try:

@@ -269,11 +269,13 @@ def section(base: Parameters, out: Path, runner: Runner, plants: int = PLANTS, t
     folder, figures = out / FOLDER, out / 'figures'
     folder.mkdir(parents=True, exist_ok=True)
     figures.mkdir(parents=True, exist_ok=True)
-    say(f'ILC: {trials} trials with NPC and {trials} without, beside the sweeps')
-    series = {npc: runner.submit(run_trials, with_overrides(base, **{'npc.enabled': 'true' if npc else 'false'}),
-                                 trials, folder / f'ilc_npc_{"on" if npc else "off"}') for npc in (True, False)}
+    parts = PARTS if platform else (TWIN,)
+    say(f'ILC: {trials} trials with NPC and {trials} without on each of {len(parts)} loops, beside the sweeps')
+    series = {(part.name, npc): runner.submit(run_trials, ilc_base(base, part, npc), trials,
+                                         folder / f'{part.folder("ilc")}_npc_{"on" if npc else "off"}')
+              for part in parts for npc in (True, False)}
     drawn: list[tuple[Part, list[Group], list[Group]]] = []
-    for part in PARTS if platform else (TWIN,):
+    for part in parts:
         nominal, perturbed = part_groups(runner, base, folder, part, plants, seed, say)
         drawn.append((part, nominal, perturbed))
         compensation_figure([(g.method, g.npc, g.rows) for g in nominal],
@@ -281,12 +283,16 @@ def section(base: Parameters, out: Path, runner: Runner, plants: int = PLANTS, t
                             f'{part.title}: {plants} perturbed actuators per method (dots; the nominal one: a '
                             'black diamond)')
     write_table(folder / 'table.csv', [g for _, nominal, perturbed in drawn for g in (*nominal, *perturbed)])
-    ilc: dict[bool, list[dict[str, Any]]] = {npc: future.result() for npc, future in series.items()}
-    for npc, rows in ilc.items():
-        say(f'ILC {"with" if npc else "without"} NPC: peak e_track,y {rows[0]["peak_e_track_y_mm"]:.4g} mm in trial '
-            f'1, {rows[-1]["peak_e_track_y_mm"]:.4g} mm in trial {rows[-1]["trial"]}'
-            + (' (diverged)' if rows[-1]['diverged'] else ''))
-    ilc_figure(ilc, figures / 'compensation_ilc.png')
+    learned: dict[str, dict[bool, list[dict[str, Any]]]] = {}
+    titles = {part.name: part for part in parts}
+    for (name, npc), future in series.items():
+        part = titles[name]
+        rows = learned.setdefault(name, {})[npc] = future.result()
+        say(f'ILC {"with" if npc else "without"} NPC ({part.title}): peak e_track,y '
+            f'{rows[0]["peak_e_track_y_mm"]:.4g} mm in trial 1, {rows[-1]["peak_e_track_y_mm"]:.4g} mm in trial '
+            f'{rows[-1]["trial"]}' + (' (diverged)' if rows[-1]['diverged'] else ''))
+    for name, ilc in learned.items():
+        ilc_figure(ilc, figures / f'{titles[name].figure}_ilc.png')
     (twin, nominal, perturbed), *platforms = drawn
     lines = ['## Tracking compensation', '',
              'A compensator between q_IP and the actuator (docs/MODEL.md §14; it knows only the nominal '
@@ -306,11 +312,20 @@ def section(base: Parameters, out: Path, runner: Runner, plants: int = PLANTS, t
                   f'cascade, {plants} perturbed servos each) is in `rths study`\'s report: its '
                   f'{2 * len(COMPENSATORS) * 2 * (plants + 1)} runs of the rig\'s loop take a minute and more (the '
                   'first time, the fast rig engine\'s compile too).']
+    lines += ['', *ilc_lines(learned[TWIN.name], trials), '', '![ILC](figures/compensation_ilc.png)']
     for part, nominal, perturbed in platforms:
         lines += ['', *platform_lines(base, part, plants, seed), '',
                   *table_lines(part, nominal, perturbed, base.run.dt),
-                  *criteria_lines([*nominal, *perturbed], f'Benchmark criteria, y ({part.title})', '####')]
-    return [*lines, '', *ilc_lines(ilc, trials), '', '![ILC](figures/compensation_ilc.png)', '']
+                  *criteria_lines([*nominal, *perturbed], f'Benchmark criteria, y ({part.title})', '####'), '',
+                  *ilc_lines(learned[part.name], trials, f'ILC, error per trial ({part.title})', '####'), '',
+                  f'![ILC, {part.title}](figures/{part.figure}_ilc.png)']
+    return [*lines, '']
+
+
+def ilc_base(base: Parameters, part: Part, npc: bool) -> Parameters:
+    """ILC's trials on a part's nominal actuator (the cascade's gains designed for it), with NPC or without."""
+    params = with_overrides(base, **part.overrides, **{'npc.enabled': 'true' if npc else 'false'})
+    return with_overrides(params, **part.derive(params)) if part.derive is not None else params
 
 
 def platform_lines(base: Parameters, part: Part, plants: int, seed: int) -> list[str]:
@@ -338,11 +353,12 @@ def criteria_lines(all_groups: Sequence[Group], heading: str = 'Benchmark criter
               for g in all_groups)]
 
 
-def ilc_lines(ilc: dict[bool, list[dict[str, Any]]], trials: int) -> list[str]:
+def ilc_lines(ilc: dict[bool, list[dict[str, Any]]], trials: int, heading: str = 'ILC, error per trial',
+              level: str = '###') -> list[str]:
     """ILC's table, trial by trial, with NPC and without, and the last trial over the first in words."""
     keys = ('peak_dev_y_mm', 'peak_e_track_y_mm', 'rms_e_track_y_mm')
     head = ['peak y deviation (mm)', 'peak e_track,y (mm)', 'RMS e_track,y (mm)']
-    lines = ['### ILC, error per trial', '',
+    lines = [f'{level} {heading}', '',
              f'`compensation.method=ilc` on the nominal actuator, {trials} trials as `rths ilc` runs them (the '
              'correction learned from the trial before, docs/MODEL.md §14), on the fast engine.', '',
              '| trial | ' + ' | '.join(f'NPC on: {h}' for h in head) + ' | ' + ' | '.join(f'NPC off: {h}' for h in head)

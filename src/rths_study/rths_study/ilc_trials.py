@@ -18,6 +18,7 @@ from rths_common.paramfiles import with_overrides
 from rths_common.params import DOFS, Parameters
 from rths_comp.compensation import comp_constants
 from rths_comp.ilc import identified_lag, lag_delay, learned, save_correction
+from rths_study.sweep import reference_of
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -26,8 +27,6 @@ Array = np.ndarray[Any, np.dtype[np.float64]]
 COLUMNS = ('trial', 'peak_dev_y_mm', 'peak_e_track_x_mm', 'peak_e_track_y_mm', 'peak_e_track_phi_mrad',
            'rms_e_track_x_mm', 'rms_e_track_y_mm', 'rms_e_track_phi_mrad')
 """A trial's row: the disc's peak y deviation from the reference first (fidelity), the tracking error beside."""
-REFERENCE = {'transfer.mode': 'ideal', 'transfer.delay': '0', 'npc.enabled': 'false', 'compensation.method': 'none'}
-"""The series' reference run, as `rths ilc`'s: the ideal transfer system without NPC (fidelity is measured to it)."""
 
 
 def trial_errors(q_ip: Array, q_ip_actual: Array, disc_y: Array, disc_y_reference: Array) -> dict[str, float]:
@@ -101,7 +100,7 @@ def run_trials(params: Parameters, trials: int, folder: Path,
     from rths_engine.fast_rig import simulate_loop  # noqa: PLC0415 - numba loads slowly
 
     params = with_overrides(params, **{'compensation.method': 'ilc', 'compensation.ilc.correction': "''"})
-    reference = simulate_loop(with_overrides(params, **REFERENCE))
+    reference = simulate_loop(reference_of(params))  # as a sweep's: the Cartesian loop, ideal, no NPC
     folder.mkdir(parents=True, exist_ok=True)
     width = max(2, len(str(trials)))
     correction: Array = np.zeros((params.run.exchanges, 3))
