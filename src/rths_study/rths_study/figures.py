@@ -186,7 +186,7 @@ COMPENSATION_MEASURES = ('deviation_y', 'peak_track_y')
 
 
 def compensation_figure(nominal: Series, perturbed: Series, path: Path, title: str = '') -> Path:
-    """Per method, NPC on and off: the peak y deviation and tracking error of each stable run, how many diverged."""
+    """Per method and NPC: peak y deviation and tracking error of each stable run; how many diverged or stopped."""
     fig, axes = plt.subplots(1, len(COMPENSATION_MEASURES), figsize=(MAX_WIDTH * 0.8, 4.8), constrained_layout=True)
     methods = list(dict.fromkeys(method for method, _, _ in perturbed))
     colours = {True: 'tab:blue', False: 'tab:orange'}
@@ -203,9 +203,11 @@ def compensation_figure(nominal: Series, perturbed: Series, path: Path, title: s
                            label=(f'{"with" if npc else "without"} NPC' if marker == 'o' else
                                   ('nominal actuator' if npc else None)) if method == methods[0] else None)
                 lost = len(rows) - len(values)
-                if lost and marker == 'o':
-                    ax.annotate(f'{lost}/{len(rows)}\ndiverged', (x, 1.0), xycoords=('data', 'axes fraction'),
-                                ha='center', va='bottom', fontsize=8, color='tab:red')
+                if lost and marker == 'o':  # a platform's run can stop too: a leg commanded past its stroke
+                    ended = [(sum(r['verdict'] == v for r in rows), v) for v in ('diverged', 'stopped')]
+                    said = '\n'.join(f'{n}/{len(rows)} {v}' for n, v in ended if n) or f'{lost}/{len(rows)}\nlost'
+                    ax.annotate(said, (x, 1.0), xycoords=('data', 'axes fraction'), ha='center', va='bottom',
+                                fontsize=8, color='tab:red')
                 elif lost:  # the nominal actuator's run diverged: a red cross on the axis
                     ax.scatter([x], [0.02], marker='x', s=50, color='tab:red', transform=ax.get_xaxis_transform(),
                                zorder=3, clip_on=False)

@@ -231,7 +231,7 @@ def run_study(base: Parameters, out: Path, runner: Runner, layout: Layout = FULL
     tuned = with_overrides(base, **{'npc.g_p': json.dumps(list(tuning.g_p)), 'npc.t_lp': json.dumps(list(tuning.t_lp))})
     lines += _critical_section(s, tuned)
     lines += _tuning_section(s, tuning, tuned)
-    lines += compensation.section(base, out, runner, lay.plants, lay.ilc_trials, seed, say)
+    lines += compensation.section(base, out, runner, lay.plants, lay.ilc_trials, seed, say, platform=True)
     md = out / 'report.md'
     text = '\n'.join(lines) + '\n'
     md.write_text(text, encoding='utf-8')

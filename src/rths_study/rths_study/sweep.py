@@ -36,10 +36,12 @@ from rths_study.errors import SweepStoreError
 from rths_study.measures import Row, run_measures
 from rths_study.spec import Cell, Plan
 
-REFERENCE = {'transfer.mode': 'ideal', 'transfer.delay': '0', 'npc.enabled': 'false', 'compensation.method': 'none'}
+REFERENCE = {'transfer.mode': 'ideal', 'transfer.delay': '0', 'npc.enabled': 'false', 'compensation.method': 'none',
+             'run.rig': 'none'}
 """What turns a run's parameters into its reference run's."""
-UNREAD_BY_REFERENCE = ('npc.', 'compensation.', 'transfer.f_n', 'transfer.zeta')
-"""What a reference run (ideal transfer, no NPC, no compensator) never reads: cells that differ only there share it."""
+UNREAD_BY_REFERENCE = ('npc.', 'compensation.', 'transfer.f_n', 'transfer.zeta', 'stewart.')
+"""What a reference run (ideal transfer, no NPC, no compensator, the Cartesian loop: a platform run's reference is
+the disc on an ideal actuator too) never reads: cells that differ only there share it."""
 KEPT_REFERENCES = 2
 """Reference runs a worker keeps for its next batches (a batch's cells share one; a run's rows are some 20 MB)."""
 JOURNAL, MANIFEST = 'results.jsonl', 'sweep.json'
