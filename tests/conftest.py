@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -13,6 +14,17 @@ from rths_common.params import Parameters
 from tests.support import STUDY, scenario
 from tests.support.shared import once, shared_dir
 from tests.support.shm import ShmWatch
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """SIGINT reaches the processes the tests start, however the suite was started.
+
+    A shell starts a background command (`./run test &` without job control) with SIGINT ignored, and a
+    child inherits an ignored signal, never a handler: the tests that interrupt a run would find it deaf.
+    """
+    del config
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture
