@@ -23,10 +23,8 @@ from rths_bringup.progress import console
 from rths_common import jobs
 from rths_common.errors import JobFolderError, ParameterError
 from rths_common.paramfiles import with_overrides
-from rths_common.params import Parameters
 from rths_comp.ilc import save_correction
-from rths_study.ilc_trials import COLUMNS, identified, trial_errors
-from rths_study.ilc_trials import next_correction as learned_correction
+from rths_study.ilc_trials import COLUMNS, identified, next_correction, trial_errors
 from rths_study.sweep import reference_of
 
 
@@ -39,12 +37,6 @@ def trial_names(trials: int) -> list[str]:
 def errors_of(run: RunData, reference: RunData) -> dict[str, float]:
     """The trial's row of the table (`rths_study.ilc_trials.trial_errors`, which the report's ILC trials use too)."""
     return trial_errors(run.q_ip, run.q_ip_actual, run.disc[:, 1], reference.disc[:, 1])
-
-
-def next_correction(params: Parameters, e: np.ndarray, last: np.ndarray) -> np.ndarray:
-    """u_{k+1} per DoF from trial k's tracking error e = q_IP − q'_IP (`rths_study.ilc_trials.next_correction`)."""
-    return learned_correction(params, e, last)
-
 
 
 def write_table(out: Path, rows: list[dict[str, float]]) -> None:
