@@ -14,8 +14,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rths_analysis.rundata import planar_pose
 from rths_common.paramfiles import with_overrides
 from rths_common.params import DOFS, Parameters
+from rths_common.planar import pose_to_fields
 from rths_comp.compensation import comp_constants
 from rths_comp.ilc import identified_lag, lag_delay, learned, save_correction
 from rths_study.sweep import reference_of
@@ -79,15 +81,12 @@ def identified(params: Parameters, command: Array, measured: Array) -> dict[str,
 
 
 def as_recorded(poses: Array) -> Array:
-    """(x, y, φ) rows as `rths ilc` reads them from its bags: φ through a Pose's quaternion and back.
+    """(x, y, φ) rows as `rths ilc` reads them from its bags: each pose as its message carries it, read back.
 
-    The encoder's math.sin, math.cos of φ/2 (rths_common.planar) and the reader's 2·arctan2
-    (rths_analysis.rundata): the learning and the identification then see the same numbers either way.
+    The encoder's fields (`rths_common.planar.pose_to_fields`) and the reader's decoding
+    (`rths_analysis.rundata.planar_pose`): the learning and the identification see the same numbers either way.
     """
-    half = [0.5 * float(v) for v in poses[:, 2]]
-    q_z = np.array([math.sin(h) for h in half])
-    q_w = np.array([math.cos(h) for h in half])
-    return np.column_stack([poses[:, 0], poses[:, 1], 2.0 * np.arctan2(q_z, q_w)])
+    return planar_pose(np.array([pose_to_fields((float(x), float(y), float(phi))) for x, y, phi in poses]))
 
 
 def run_trials(params: Parameters, trials: int, folder: Path,
