@@ -32,6 +32,44 @@ print(time.process_time() - start)
 """
 
 
+SWEEP = """
+import json, multiprocessing, os, sys, tempfile, time
+root, overrides, grid = sys.argv[1], json.loads(sys.argv[2]), json.loads(sys.argv[3])
+sys.path[:0] = [f'{root}/src/{p}' for p in sys.argv[4:]]
+from pathlib import Path
+from rths_common import config
+from rths_engine.fast_rig import simulate_loop
+from rths_study.spec import plan
+from rths_study.sweep import run_sweep
+params, _ = config.resolve(Path(root) / 'config', 'npc', [], overrides)
+cells = plan(params, grid, []).cells
+simulate_loop(cells[0].params)
+wall, cpu = time.perf_counter(), time.process_time()
+for cell in cells:
+    simulate_loop(cell.params)
+fast = [time.perf_counter() - wall, time.process_time() - cpu]
+with tempfile.TemporaryDirectory() as folder:
+    before = os.times()
+    wall = time.perf_counter()
+    run_sweep(plan(params, grid, []), Path(folder), jobs=2, overwrite=True)
+    sweep = [time.perf_counter() - wall]
+    while multiprocessing.active_children():  # the workers reaped: their CPU in os.times()
+        time.sleep(0.01)
+    after = os.times()
+    sweep.append(sum(after[:4]) - sum(before[:4]))
+print(json.dumps([*fast, *sweep, len(cells) * params.run.t_stop]))
+"""
+
+
+def sweep_seconds(root: Path, overrides: Sequence[str], grid: Sequence[str]) -> tuple[float, ...]:
+    """The checkout ``root``'s fast engine over a sweep's cells in one process and the sweep on two
+    (`rths_study.sweep.run_sweep`, its pool started in the timing as by ``rths sweep``), each's wall and CPU
+    seconds (the sweep's: its parent's and workers'), and the simulated seconds."""
+    done = subprocess.run([sys.executable, '-c', SWEEP, str(root), json.dumps(list(overrides)), json.dumps(list(grid)),
+                           *PACKAGES, 'rths_study'], cwd='/', check=True, capture_output=True, text=True, timeout=900)
+    return tuple(float(v) for v in json.loads(done.stdout.splitlines()[-1]))
+
+
 def cpu_seconds(root: Path, scenario: str, overrides: Sequence[str] = ()) -> float:
     """CPU seconds of one complete run of the engine of the checkout ``root``, in a process of its own."""
     done = subprocess.run([sys.executable, '-c', TIMED, str(root), scenario, json.dumps(list(overrides)), *PACKAGES],

@@ -7,20 +7,28 @@ same; every run finishes its 4 s, none diverges); the same runs as a whole `rths
 local processes, which also computes each cell's reference run and measures. The load average
 before and after says how busy the shared machine was.
 
+With ``--baseline DIR`` (another checkout, e.g. ``git worktree add --detach /tmp/before REV``) the fast
+engine in one process and the sweep on two are timed again for this checkout and the baseline,
+alternately, each in a process of its own that imports its checkout's packages (`baseline.sweep_seconds`),
+so that both are measured in the same minutes on the same machine.
+
 With ``--platform`` the runs are the Stewart platform's loop (``run.rig=stewart``, the lag servo,
 the supervisor off): the fast engine's rig kernel against the scalar engine on the platform.
 
-    .venv/bin/python bench/sweep.py [--runs 32] [--repeat 3] [--platform]
+    .venv/bin/python bench/sweep.py [--runs 32] [--repeat 3] [--platform] [--baseline DIR]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+
+from baseline import sweep_seconds
 
 from rths_common import config
 from rths_engine.engine import Simulation
@@ -40,6 +48,7 @@ def main() -> None:
     parser.add_argument('--runs', type=int, default=32)
     parser.add_argument('--repeat', type=int, default=3)
     parser.add_argument('--platform', action='store_true', help="the Stewart platform's loop (run.rig=stewart)")
+    parser.add_argument('--baseline', type=Path, help='another checkout to time beside this one, alternately')
     args = parser.parse_args()
     platform = ['run.rig=stewart', 'stewart.servo=lag', 'safety.enabled=false'] if args.platform else []
     base, _ = config.resolve(config.config_dir(), 'npc', [], platform)
@@ -64,6 +73,30 @@ def main() -> None:
     best = max(fast_tp, sweep_tp)
     verdict = 'goal met' if best >= 1000 else 'target met' if best >= 100 else 'target NOT met'
     print(f'throughput {best:.0f} simulated s per wall s: {verdict} (target 100, goal 1000)')
+    if args.baseline:
+        against_baseline(args.baseline.resolve(), platform, grid, args.repeat)
+
+
+def against_baseline(baseline: Path, overrides: list[str], grid: list[str], repeat: int) -> None:
+    """This checkout's sweep and the baseline's, each in a process of its own, alternately: throughputs, ratios.
+
+    Besides the wall clock's ratio, the CPU's: twice the kernel's CPU per run against the sweep's
+    (parent and workers) per run, the ratio two otherwise idle CPUs would give, robust to the load.
+    """
+    root = Path(__file__).resolve().parents[1]
+    print(f'\nthis checkout against {baseline}, alternately, {repeat} each (simulated s per wall s; CPU ms per run):')
+    seen: dict[str, list[tuple[float, float]]] = {'baseline': [], 'this': []}
+    for _ in range(repeat):
+        for label, checkout in (('baseline', baseline), ('this', root)):
+            fast, fast_cpu, sweep, sweep_cpu, simulated = sweep_seconds(checkout, overrides, grid)
+            runs = len(plan(config.resolve(config.config_dir(), 'npc', [], overrides)[0], grid, []).cells)
+            seen[label].append((fast / sweep, 2 * fast_cpu / sweep_cpu))
+            print(f'  {label:8}  1 process {simulated / fast:6.1f}, sweep on 2 {simulated / sweep:6.1f} '
+                  f'({fast / sweep:.2f}x);  CPU per run: kernel {1e3 * fast_cpu / runs:5.1f} ms, sweep '
+                  f'{1e3 * sweep_cpu / runs:5.1f} ms ({2 * fast_cpu / sweep_cpu:.2f}x on 2 idle CPUs)  load {load()}')
+    for label, pairs in seen.items():
+        print(f'  {label:8}  median: the sweep against the kernel {statistics.median(w for w, _ in pairs):.2f}x '
+              f'by the wall clock, {statistics.median(c for _, c in pairs):.2f}x by CPU')
 
 
 def _timed(work: Callable[[], object]) -> float:

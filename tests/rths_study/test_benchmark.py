@@ -87,3 +87,34 @@ def test_criteria_from_bags_equal_the_fast_engines(tmp_path):
     for key, value in from_fast.items():
         assert from_bags[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
     assert 20 < from_bags['J1_y'] < 25 and from_bags['J2_y'] > 0
+
+
+def test_running_sums_are_numpys_cumulative_sums_bit_for_bit():
+    """The four sums of the delays in one compiled pass: numpy's cumulative sums' very bits (the criteria stay)."""
+    from rths_study.benchmark import _running_sums
+
+    rng = np.random.default_rng(7)
+    c, e = (1e-3 * np.cumsum(rng.standard_normal(40001)) for _ in range(2))
+    lags, n = np.arange(2001), len(c)
+    expected = (np.cumsum(e[::-1])[::-1][lags], np.cumsum((e * e)[::-1])[::-1][lags], np.cumsum(c)[n - lags - 1],
+                np.cumsum(c * c)[n - lags - 1])
+    for got, want in zip(_running_sums(c, e, 2000), expected, strict=True):
+        assert got.tobytes() == want.tobytes()
+
+
+def test_kept_reference_scales_give_the_criteria_computed_afresh():
+    """A sweep keeps a reference's own half of J4–J9 for all its cells: the same bits, a run shorter or longer."""
+    from rths_study.benchmark import ReferenceScales
+
+    rng = np.random.default_rng(3)
+    reference = [np.cumsum(rng.standard_normal((20001, 3)), axis=0) for _ in range(3)]
+    scales = ReferenceScales(*reference)
+    for samples in (20001, 12000, 25000):  # a diverged run stops early; a reference may be the shorter
+        run = [np.cumsum(rng.standard_normal((samples, 3)), axis=0) for _ in range(4)]
+        kept = criteria(run[0], run[1], reference[0], run[2], reference[1], run[3], reference[2], DT, scales)
+        afresh = criteria(run[0], run[1], reference[0], run[2], reference[1], run[3], reference[2], DT)
+        assert np.array(list(kept.values())).tobytes() == np.array(list(afresh.values())).tobytes()
+        n = min(samples, 20001)
+        m, ref = run[1][:n, 1], reference[0][:n, 1]
+        assert kept['J4_y'] == 100.0 * float(np.std(m - ref)) / float(np.std(ref))  # the formula, unchanged
+        assert kept['J5_y'] == 100.0 * float(np.max(np.abs(m - ref))) / float(np.max(np.abs(ref - ref[0])))

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -31,16 +32,38 @@ def _overlaps(command: Array, executed: Array, lags: npt.NDArray[np.int64]) -> t
     """Per lag k: Σ e[i]·c[i−k], and Σ e, Σ e² over i ≥ k, Σ c, Σ c² over i < N − k (N = len, both mean-free).
 
     The cross sum by an FFT only as long as the signal plus the longest lag (a fifth of a full
-    linear correlation's), the others by cumulative sums.
+    linear correlation's), the others by running sums (`_running_sums`).
     """
     from scipy.fft import irfft, next_fast_len, rfft  # noqa: PLC0415 - scipy loads slowly
 
-    n = len(command)
-    size = next_fast_len(n + int(lags[-1]) + 1, real=True)
-    cross = irfft(rfft(executed, size) * np.conj(rfft(command, size)), size)[lags]
-    e_sum, e_sq = np.cumsum(executed[::-1])[::-1][lags], np.cumsum((executed * executed)[::-1])[::-1][lags]
-    c_sum, c_sq = np.cumsum(command)[n - lags - 1], np.cumsum(command * command)[n - lags - 1]
+    size = next_fast_len(len(command) + int(lags[-1]) + 1, real=True)
+    spectrum = rfft(executed, size)
+    spectrum *= np.conj(rfft(command, size))
+    cross = irfft(spectrum, size)[lags]
+    e_sum, e_sq, c_sum, c_sq = _running_sums(command, executed, int(lags[-1]))
     return cross, e_sum, e_sq, c_sum, c_sq
+
+
+@numba.njit(cache=True)
+def _running_sums(c: Array, e: Array, last: int) -> Array:  # pragma: no cover - compiled
+    """Σ e and Σ e² from the end down to i = k, Σ c and Σ c² from the start up to i = N−1−k, for k = 0…last.
+
+    The very additions, in the very order, of numpy's cumulative sums (``np.cumsum(e[::-1])[::-1][k]``,
+    ``np.cumsum(c)[N−1−k]``), so the same bits; the four chains in one pass, a tenth of their time.
+    """
+    n = len(c)
+    out = np.empty((4, last + 1))
+    se, se2, sc, sc2 = e[n - 1], e[n - 1] * e[n - 1], c[0], c[0] * c[0]
+    for j in range(n):
+        if j > 0:
+            se += e[n - 1 - j]
+            se2 += e[n - 1 - j] * e[n - 1 - j]
+            sc += c[j]
+            sc2 += c[j] * c[j]
+        k = n - 1 - j
+        if k <= last:
+            out[0, k], out[1, k], out[2, k], out[3, k] = se, se2, sc, sc2
+    return out
 
 
 def delays(command: Array, executed: Array, dt: float, window: float = DELAY_WINDOW_S) -> tuple[float, float]:
@@ -76,16 +99,38 @@ def correlation_delay(command: Array, executed: Array, dt: float, window: float 
     return delays(command, executed, dt, window)[0]
 
 
-def _nrms(error: Array, signal: Array) -> float:
-    """The benchmark's normalised RMS in %: std(error)/std(signal)·100 (std removes the offsets)."""
-    scale = float(np.std(signal))
+def _nrms(error: Array, scale: float) -> float:
+    """The benchmark's normalised RMS in %: std(error)/std(signal)·100, ``scale`` = std(signal) (no offsets)."""
     return 100.0 * float(np.std(error)) / scale if scale > 0 else math.nan
 
 
-def _npeak(error: Array, signal: Array) -> float:
-    """The benchmark's normalised peak in %: max|error| / max|signal − signal₀|·100 (excursion: docs/ANALYSIS.md)."""
-    scale = float(np.max(np.abs(signal - signal[0])))
+def _npeak(error: Array, scale: float) -> float:
+    """The benchmark's normalised peak in %: max|error| / max|signal − signal₀|·100, ``scale`` the latter."""
     return 100.0 * float(np.max(np.abs(error))) / scale if scale > 0 else math.nan
+
+
+def _scales(signal: Array) -> tuple[float, float]:
+    """The denominators of `_nrms` and `_npeak` of a signal: std(signal), its excursion max|signal − signal₀|."""
+    return float(np.std(signal)), float(np.max(np.abs(signal - signal[0])))
+
+
+class ReferenceScales:
+    """The reference run's scales of J4–J9 (`_scales` of q_IP, the disc, the beam per DoF), once per length.
+
+    What the criteria of every run against one reference read of the reference alone: a sweep's
+    cells that share a reference share these too (arrays of shape (samples, 3), as `criteria`'s).
+    """
+
+    def __init__(self, q_ref: Array, disc_ref: Array, beam_ref: Array) -> None:
+        self.signals = (q_ref, disc_ref, beam_ref)
+        self._by_length: dict[int, tuple[tuple[tuple[float, float], ...], ...]] = {}
+
+    def at(self, n: int) -> tuple[tuple[tuple[float, float], ...], ...]:
+        """Per signal (q_IP, disc, beam), per DoF: (std, excursion) over the first ``n`` samples."""
+        if n not in self._by_length:
+            self._by_length[n] = tuple(tuple(_scales(row) for row in np.ascontiguousarray(a[:n].T))
+                                       for a in self.signals)
+        return self._by_length[n]
 
 
 def _endpoints_out(signal: Array) -> Array:
@@ -113,21 +158,26 @@ def frequency_evaluation_index(command: Array, executed: Array, dt: float,
     if total <= 0:
         return math.nan, math.nan, math.nan, math.nan
     useful = weight_c > 0
-    fei = complex(np.sum(x_m[useful] / x_c[useful] * weight_c[useful]) / total)
+    if useful.all():  # as a rule: the same numbers, in the same order, without three copies
+        fei = complex(np.sum(x_m / x_c * weight_c) / total)
+    else:
+        fei = complex(np.sum(x_m[useful] / x_c[useful] * weight_c[useful]) / total)
     f_eq = float(np.sum(weight_c * f) / total)
     phase = math.atan2(fei.imag, fei.real)
     return abs(fei), phase, -phase / (2 * math.pi * f_eq), f_eq
 
 
 def criteria(q_ip: Array, q_actual: Array, q_ref: Array, disc: Array, disc_ref: Array, beam: Array,
-             beam_ref: Array, dt: float) -> dict[str, float]:
+             beam_ref: Array, dt: float, scales: ReferenceScales | None = None) -> dict[str, float]:
     """J1–J9 per DoF (J1 in ms, the others in %), the FEI's amplitude, phase (rad) and delay (ms), the delay (ms).
 
     Arrays of shape (samples, 3): the command q_IP, the executed q'_IP, the reference run's command,
     the disc's and the beam's poses in the run and in its reference; the run's arrays may be
     longer than the reference's (and the reverse): both are cut to the samples they share.
+    ``scales``: the reference's own (`ReferenceScales` of these q_ref, disc_ref, beam_ref), if kept.
     """
     n = min(len(q_ip), len(q_ref))
+    reference = (scales or ReferenceScales(q_ref, disc_ref, beam_ref)).at(n)
     # per DoF contiguous rows (free for FastRun's signals): numpy is several times faster on them than on
     # a column's strided view
     q_ip, q_actual, q_ref, disc, disc_ref, beam, beam_ref = (np.ascontiguousarray(a[:n].T) for a in (
@@ -135,27 +185,38 @@ def criteria(q_ip: Array, q_actual: Array, q_ref: Array, disc: Array, disc_ref: 
     out: dict[str, float] = {}
     for i, dof in enumerate(DOFS):
         c, m, ref = q_ip[i], q_actual[i], q_ref[i]
+        (ref_std, ref_peak), (disc_std, disc_peak), (beam_std, beam_peak) = (s[i] for s in reference)
         j1, least_squares = delays(c, m, dt)
         out[f'J1_{dof}'], out[f'delay_ms_{dof}'] = 1e3 * j1, 1e3 * least_squares
-        out[f'J2_{dof}'] = _nrms(m - c, c)
-        out[f'J3_{dof}'] = _npeak(m - c, c)
-        out[f'J4_{dof}'] = _nrms(m - ref, ref)
-        out[f'J5_{dof}'] = _npeak(m - ref, ref)
+        track, c_std, c_peak = m - c, *_scales(c)
+        out[f'J2_{dof}'] = _nrms(track, c_std)
+        out[f'J3_{dof}'] = _npeak(track, c_peak)
+        against_ref = m - ref
+        out[f'J4_{dof}'] = _nrms(against_ref, ref_std)
+        out[f'J5_{dof}'] = _npeak(against_ref, ref_peak)
         disc_error, beam_error = disc[i] - disc_ref[i], beam[i] - beam_ref[i]
-        out[f'J6_{dof}'] = _nrms(disc_error, disc_ref[i])
-        out[f'J7_{dof}'] = _nrms(beam_error, beam_ref[i])
-        out[f'J8_{dof}'] = _npeak(disc_error, disc_ref[i])
-        out[f'J9_{dof}'] = _npeak(beam_error, beam_ref[i])
+        out[f'J6_{dof}'] = _nrms(disc_error, disc_std)
+        out[f'J7_{dof}'] = _nrms(beam_error, beam_std)
+        out[f'J8_{dof}'] = _npeak(disc_error, disc_peak)
+        out[f'J9_{dof}'] = _npeak(beam_error, beam_peak)
         amplitude, phase, delay, _ = frequency_evaluation_index(c, m, dt)
         out[f'fei_amplitude_{dof}'], out[f'fei_phase_{dof}'], out[f'fei_delay_ms_{dof}'] = amplitude, phase, 1e3 * delay
     return out
 
 
-def of_runs(run: FastRun, reference: FastRun) -> dict[str, float]:
-    """`criteria` of a fast-engine run against its reference run (J4–J9 NaN when the reference diverged)."""
+def reference_scales(reference: FastRun) -> ReferenceScales:
+    """The `ReferenceScales` of a fast-engine reference run, for `of_runs` of every run against it."""
+    return ReferenceScales(reference.block('q_ip_x'), reference.block('x_num'), reference.block('x_exp'))
+
+
+def of_runs(run: FastRun, reference: FastRun, scales: ReferenceScales | None = None) -> dict[str, float]:
+    """`criteria` of a fast-engine run against its reference run (J4–J9 NaN when the reference diverged).
+
+    ``scales``: the reference's `reference_scales`, kept by a caller that compares many runs with it.
+    """
     out = criteria(run.block('q_ip_x'), run.block('q_ip_actual_x'), reference.block('q_ip_x'), run.block('x_num'),
                     reference.block('x_num'), run.block('x_exp'), reference.block('x_exp'),
-                    run.dt * run.exchange_every)
+                    run.dt * run.exchange_every, scales)
     if reference.diverged:
         out.update({k: math.nan for k in out if k[:2] in ('J4', 'J5', 'J6', 'J7', 'J8', 'J9')})
     return out

@@ -31,7 +31,7 @@ from rths_common.params import Parameters
 from rths_engine.fast import FastRun
 from rths_engine.fast_rig import simulate_loop as simulate
 from rths_exp.errors import EquilibriumError
-from rths_study.benchmark import of_runs
+from rths_study.benchmark import ReferenceScales, of_runs, reference_scales
 from rths_study.errors import SweepStoreError
 from rths_study.measures import Row, run_measures
 from rths_study.spec import Cell, Plan
@@ -83,17 +83,17 @@ def reference_key(params: Parameters) -> str:
     return hashlib.sha256(json.dumps(read, sort_keys=True).encode()).hexdigest()
 
 
-_references: OrderedDict[str, FastRun] = OrderedDict()
-"""This worker's latest reference runs by `reference_key`."""
+_references: OrderedDict[str, tuple[FastRun, ReferenceScales]] = OrderedDict()
+"""This worker's latest reference runs by `reference_key`, each with its own half of the J-criteria."""
 
 
-def _reference(key: str, params: Parameters) -> FastRun:
-    """The reference run of ``params``, computed once for the worker's batches that share it."""
+def _reference(key: str, params: Parameters) -> tuple[FastRun, ReferenceScales]:
+    """The reference run of ``params`` and its scales, computed once for the worker's batches that share it."""
     if key in _references:
         _references.move_to_end(key)
         return _references[key]
-    reference = simulate(reference_of(params))
-    _references[key] = reference
+    run = simulate(reference_of(params))
+    reference = _references[key] = run, reference_scales(run)
     while len(_references) > KEPT_REFERENCES:
         _references.popitem(last=False)
     return reference
@@ -104,12 +104,12 @@ def run_task(task: Task) -> list[Row]:
     rows: list[Row] = []
     for ident, params, key in task:
         try:
-            reference = _reference(key, params)
+            reference, scales = _reference(key, params)
             run = simulate(params)
         except (RthsError, EquilibriumError) as err:  # a beam that cannot hang from these couplings: a result too
             rows.append({'id': ident, 'verdict': 'failed', 'reason': str(err)})
             continue
-        rows.append({'id': ident, **run_measures(run, reference), **of_runs(run, reference)})
+        rows.append({'id': ident, **run_measures(run, reference), **of_runs(run, reference, scales)})
     return rows
 
 
