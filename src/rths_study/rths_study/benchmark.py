@@ -9,6 +9,7 @@ Every function takes plain arrays sampled ``dt`` apart, so a bag and the fast en
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numba
@@ -64,6 +65,17 @@ def _running_sums(c: Array, e: Array, last: int) -> Array:  # pragma: no cover -
         if k <= last:
             out[0, k], out[1, k], out[2, k], out[3, k] = se, se2, sc, sc2
     return out
+
+
+def warm() -> None:
+    """Load scipy's FFT and the compiled `_running_sums` (from numba's cache) into this process, once.
+
+    A sweep's pool calls it before it forks its workers, which then share both (each worker
+    loading them itself took some 0.5 s of CPU); a worker started otherwise calls it first.
+    """
+    import scipy.fft  # noqa: F401, PLC0415 - scipy loads slowly: only where criteria are computed
+
+    _running_sums(np.zeros(2), np.zeros(2), 0)
 
 
 def delays(command: Array, executed: Array, dt: float, window: float = DELAY_WINDOW_S) -> tuple[float, float]:
@@ -124,6 +136,13 @@ class ReferenceScales:
     def __init__(self, q_ref: Array, disc_ref: Array, beam_ref: Array) -> None:
         self.signals = (q_ref, disc_ref, beam_ref)
         self._by_length: dict[int, tuple[tuple[tuple[float, float], ...], ...]] = {}
+        self._kept: dict[tuple[str, int], list[float]] = {}
+
+    def kept(self, name: str, n: int, scale: Callable[[Array], float]) -> list[float]:
+        """Another measure's scale of the reference's q_IP per DoF over ``n`` samples, computed once by its ``name``."""
+        if (name, n) not in self._kept:
+            self._kept[name, n] = [scale(row) for row in np.ascontiguousarray(self.signals[0][:n].T)]
+        return self._kept[name, n]
 
     def at(self, n: int) -> tuple[tuple[tuple[float, float], ...], ...]:
         """Per signal (q_IP, disc, beam), per DoF: (std, excursion) over the first ``n`` samples."""

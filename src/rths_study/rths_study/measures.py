@@ -14,6 +14,7 @@ import numpy as np
 from rths_analysis.analysis import backward_rate
 from rths_common.params import DOFS
 from rths_engine.fast import FastRun
+from rths_study.benchmark import ReferenceScales
 
 Row = dict[str, Any]
 MEASURES = tuple(f'{name}_{dof}' for name in ('deviation', 'nrms_track', 'nrms_ref', 'peak_track', 'rms_track',
@@ -31,16 +32,21 @@ def _peak(values: np.ndarray[Any, np.dtype[np.float64]]) -> float:
     return float(np.max(np.abs(values))) if len(values) else math.nan
 
 
-def _nrms(error: np.ndarray[Any, np.dtype[np.float64]], command: np.ndarray[Any, np.dtype[np.float64]]) -> float:
+def _excursion_rms(command: np.ndarray[Any, np.dtype[np.float64]]) -> float:
+    """RMS(c − c_0), the scale of `_nrms`."""
+    return _rms(command - command[0]) if len(command) else math.nan
+
+
+def _nrms(rms: float, scale: float) -> float:
     """RMS(e) / RMS(c − c_0): normalised by the command's excursion (docs/ANALYSIS.md)."""
-    scale = _rms(command - command[0]) if len(command) else math.nan
-    return _rms(error) / scale if scale else math.nan
+    return rms / scale if scale else math.nan
 
 
-def run_measures(run: FastRun, reference: FastRun) -> Row:
+def run_measures(run: FastRun, reference: FastRun, scales: ReferenceScales | None = None) -> Row:
     """Verdict, deviation from the reference, tracking and reference errors (NRMS, peak, RMS), NPC energy, per DoF.
 
     The delay comes with the benchmark criteria (rths_study.benchmark.criteria), from the same sums as J1.
+    ``scales``: the reference's `rths_study.benchmark.reference_scales`, which keeps its RMS(q_ref − q_ref₀).
     """
     t_x = run.dt * run.exchange_every
     n = min(len(run.rows), len(reference.rows))
@@ -52,15 +58,17 @@ def run_measures(run: FastRun, reference: FastRun) -> Row:
     disc, disc_ref = run.block('x_num')[:n].T, reference.block('x_num')[:n].T
     q_ip, q_act = run.block('q_ip_x').T, run.block('q_ip_actual_x').T
     q_ref, f_d = reference.block('q_ip_x')[:n].T, run.block('f_d_x').T
+    ref_scales = scales.kept('excursion_rms', n, _excursion_rms) if scales else [_excursion_rms(q) for q in q_ref]
     for i, dof in enumerate(DOFS):  # rows of FastRun.signals: each DoF's signal contiguous
         out[f'deviation_{dof}'] = float(np.max(np.abs(disc[i] - disc_ref[i]))) if n else math.nan
         e_track, e_ref = q_ip[i] - q_act[i], q_ref[i] - q_act[i, :n]
-        out[f'nrms_track_{dof}'] = _nrms(e_track, q_ip[i])
-        out[f'nrms_ref_{dof}'] = _nrms(e_ref, q_ref[i])
+        rms_track, rms_ref = _rms(e_track), _rms(e_ref)
+        out[f'nrms_track_{dof}'] = _nrms(rms_track, _excursion_rms(q_ip[i]))
+        out[f'nrms_ref_{dof}'] = _nrms(rms_ref, ref_scales[i])
         out[f'peak_track_{dof}'] = _peak(e_track)
-        out[f'rms_track_{dof}'] = _rms(e_track)
+        out[f'rms_track_{dof}'] = rms_track
         out[f'peak_ref_{dof}'] = _peak(e_ref)
-        out[f'rms_ref_{dof}'] = _rms(e_ref)
+        out[f'rms_ref_{dof}'] = rms_ref
         z_ip = backward_rate(q_ip[i], t_x, angle=dof == 'phi')
         out[f'npc_energy_{dof}'] = float(np.sum(f_d[i] * z_ip) * t_x)
     if reference.diverged:  # no reference to compare with: its measures say nothing

@@ -31,7 +31,7 @@ from rths_common.params import Parameters
 from rths_engine.fast import FastRun
 from rths_engine.fast_rig import simulate_loop as simulate
 from rths_exp.errors import EquilibriumError
-from rths_study.benchmark import ReferenceScales, of_runs, reference_scales
+from rths_study.benchmark import ReferenceScales, of_runs, reference_scales, warm
 from rths_study.errors import SweepStoreError
 from rths_study.measures import Row, run_measures
 from rths_study.spec import Cell, Plan
@@ -77,10 +77,13 @@ def reference_of(params: Parameters) -> Parameters:
 
 
 def reference_key(params: Parameters) -> str:
-    """The same for the runs whose reference runs are the same: what the reference reads, hashed."""
-    read = {k: v for k, v in reference_of(params).flat().items()
-            if k in REFERENCE or not k.startswith(UNREAD_BY_REFERENCE)}
-    return hashlib.sha256(json.dumps(read, sort_keys=True).encode()).hexdigest()
+    """The same for the runs whose reference runs are the same: what the reference reads, hashed.
+
+    Read off the run's own parameters, without making its reference's (a validation per cell in
+    the sweep's process): every parameter a reference reads but `REFERENCE`'s, which it sets alike.
+    """
+    read = {k: v for k, v in params.flat().items() if k not in REFERENCE and not k.startswith(UNREAD_BY_REFERENCE)}
+    return hashlib.sha256(json.dumps([read, REFERENCE], sort_keys=True).encode()).hexdigest()
 
 
 _references: OrderedDict[str, tuple[FastRun, ReferenceScales]] = OrderedDict()
@@ -109,7 +112,7 @@ def run_task(task: Task) -> list[Row]:
         except (RthsError, EquilibriumError) as err:  # a beam that cannot hang from these couplings: a result too
             rows.append({'id': ident, 'verdict': 'failed', 'reason': str(err)})
             continue
-        rows.append({'id': ident, **run_measures(run, reference), **of_runs(run, reference, scales)})
+        rows.append({'id': ident, **run_measures(run, reference, scales), **of_runs(run, reference, scales)})
     return rows
 
 
@@ -276,7 +279,8 @@ class Runner:
 
     def _local_pool(self) -> ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.jobs)
+            warm()  # once here, not in every worker: forked, they share it
+            self._pool = ProcessPoolExecutor(max_workers=self.jobs, initializer=warm)
         return self._pool
 
     def _dask_client(self) -> Any:  # noqa: ANN401 - distributed.Client, loaded only for a cluster
