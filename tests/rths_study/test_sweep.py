@@ -275,6 +275,8 @@ def test_cells_that_share_a_reference_key_have_the_same_reference_run(rig):
         assert np.array_equal(simulate_loop(reference_of(cell.params)).rows, first), cell.overrides
     other = plan(base, ['exp.k_p_per=1e6,2e6', 'num.k_d.x=50,200', 'run.exchange_every=1,5'], []).cells
     assert len({reference_key(c.params) for c in other}) == len(other)
+    for cell in (*shared, *other):  # read off the run's parameters, the key is its reference run's own
+        assert reference_key(reference_of(cell.params)) == reference_key(cell.params), cell.overrides
 
 
 @pytest.mark.usefixtures('rig_kernel_compiled')
