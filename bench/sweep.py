@@ -4,8 +4,11 @@ Throughput = simulated seconds per wall second. Target: the fast engine at least
 the scalar engine), goal 1000, on this 2-core machine. Printed: the scalar engine on the npc
 scenario; the fast engine in one process on --runs different runs (G_p swept, so no two are the
 same; every run finishes its 4 s, none diverges); the same runs as a whole `rths sweep` on two
-local processes, which also computes each cell's reference run and measures. The load average
-before and after says how busy the shared machine was.
+local processes, which also computes each cell's reference run and measures, with the J-criteria
+(as `rths sweep`) and without them (as `rths sweep --no-criteria` and `rths tune`), alternately: each
+against the kernel alone in one process by the wall clock, and by the CPU (twice the kernel's CPU per
+run against the sweep's, parent and workers: the ratio two otherwise idle CPUs would give). The load
+average before and after says how busy the shared machine was.
 
 With ``--baseline DIR`` (another checkout, e.g. ``git worktree add --detach /tmp/before REV``) the fast
 engine in one process and the sweep on two are timed again for this checkout and the baseline,
@@ -21,6 +24,8 @@ the supervisor off): the fast engine's rig kernel against the scalar engine on t
 from __future__ import annotations
 
 import argparse
+import functools
+import multiprocessing
 import os
 import statistics
 import tempfile
@@ -60,16 +65,27 @@ def main() -> None:
     grid = [f'npc.g_p=lin(400,1600,{args.runs})']
     p = plan(base, grid, [])
     simulate(p.cells[0].params)  # compiled (or loaded from numba's cache) before timing
-    fast = min(_timed(lambda: [simulate(c.params) for c in p.cells]) for _ in range(args.repeat))
+    fast, fast_cpu = (min(t) for t in zip(*(_timed_cpu(lambda: [simulate(c.params) for c in p.cells])
+                                            for _ in range(args.repeat)), strict=True))
     fast_tp = len(p.cells) * t_stop / fast
     print(f'fast engine, 1 process:   {fast / len(p.cells):8.4f} s per run   {fast_tp:8.1f} simulated s per wall s'
           f'   {fast_tp / scalar_tp:6.1f}x the scalar engine')
+    timed: dict[bool, list[tuple[float, float]]] = {True: [], False: []}
     with tempfile.TemporaryDirectory() as folder:
-        sweep = min(_timed(lambda: run_sweep(p, Path(folder), jobs=2, overwrite=True)) for _ in range(args.repeat))
-    sweep_tp = len(p.cells) * t_stop / sweep
-    print(f'rths sweep, 2 processes:  {sweep / len(p.cells):8.4f} s per run   {sweep_tp:8.1f} simulated s per wall s'
-          f'   {sweep_tp / scalar_tp:6.1f}x the scalar engine (with references and measures)')
-    print(f'load average after:  {load()}')
+        for _ in range(args.repeat):  # with and without the criteria alternately: the same minutes' load
+            for criteria in (True, False):
+                timed[criteria].append(_timed_cpu(functools.partial(run_sweep, p, Path(folder), jobs=2,
+                                                                    overwrite=True, criteria=criteria)))
+    sweep_tp = 0.0
+    for criteria, label in ((True, 'with the J-criteria'), (False, 'without (--no-criteria)')):
+        sweep, sweep_cpu = (min(t) for t in zip(*timed[criteria], strict=True))
+        throughput = len(p.cells) * t_stop / sweep
+        sweep_tp = max(sweep_tp, throughput)
+        print(f'rths sweep, 2 processes:  {sweep / len(p.cells):8.4f} s per run   {throughput:8.1f} simulated s per '
+              f'wall s   {throughput / scalar_tp:6.1f}x the scalar engine, {fast / sweep:.2f}x the kernel in 1 '
+              f'process; CPU {1e3 * sweep_cpu / len(p.cells):5.1f} ms per run ({2 * fast_cpu / sweep_cpu:.2f}x on 2 '
+              f'idle CPUs)  {label}')
+    print(f'kernel CPU {1e3 * fast_cpu / len(p.cells):5.1f} ms per run; load average after:  {load()}')
     best = max(fast_tp, sweep_tp)
     verdict = 'goal met' if best >= 1000 else 'target met' if best >= 100 else 'target NOT met'
     print(f'throughput {best:.0f} simulated s per wall s: {verdict} (target 100, goal 1000)')
@@ -103,6 +119,17 @@ def _timed(work: Callable[[], object]) -> float:
     start = time.perf_counter()
     work()
     return time.perf_counter() - start
+
+
+def _timed_cpu(work: Callable[[], object]) -> tuple[float, float]:
+    """Wall seconds and CPU seconds of this process and its reaped children (a sweep's workers)."""
+    before, start = os.times(), time.perf_counter()
+    work()
+    wall = time.perf_counter() - start
+    while multiprocessing.active_children():  # the workers reaped: their CPU in os.times()
+        time.sleep(0.01)
+    after = os.times()
+    return wall, sum(after[:4]) - sum(before[:4])
 
 
 if __name__ == '__main__':

@@ -17,6 +17,7 @@ import pytest
 
 from rths_common.paramfiles import with_overrides
 from rths_engine.engine import Simulation
+from rths_study.measures import CRITERIA
 from rths_study.spec import plan
 from rths_study.sweep import JOURNAL, reference_of, run_sweep
 from tests.support import CONFIG, scenario
@@ -89,6 +90,47 @@ def test_another_sweep_in_the_same_folder_is_refused(tmp_path):
     other = plan(scenario('npc', 'run.t_stop=0.3'), ['npc.g_p.y=0,400'], [])
     with pytest.raises(SweepStoreError):
         run_sweep(other, tmp_path, jobs=1)
+
+
+def test_a_sweep_without_criteria_has_the_same_measures_bit_for_bit_and_none_of_the_criteria(tmp_path):
+    from rths_study.errors import SweepStoreError
+
+    p = small_plan()
+    whole = run_sweep(p, tmp_path / 'with', jobs=2)
+    bare = run_sweep(p, tmp_path / 'without', jobs=2, criteria=False)
+    assert bare.complete and len(bare.rows) == len(whole.rows) == 4
+    for full, row in zip(measures(whole), measures(bare), strict=True):
+        assert set(full) - set(row) == set(CRITERIA)  # every criterion left out, nothing else
+        assert json.dumps(row) == json.dumps({k: v for k, v in full.items() if k not in CRITERIA})  # the same bits
+    header = next(csv.reader((tmp_path / 'without' / 'results.csv').open()))
+    assert 'nrms_ref_y' in header and not set(header) & set(CRITERIA)
+    assert 'J4_y' in next(csv.reader((tmp_path / 'with' / 'results.csv').open()))
+    assert json.loads((tmp_path / 'without' / 'results.json').read_text())['criteria'] is False
+    assert 'criteria' not in json.loads((tmp_path / 'with' / 'results.json').read_text())  # as before
+    with pytest.raises(SweepStoreError, match='holds this sweep without the J-criteria'):
+        run_sweep(p, tmp_path / 'without', jobs=1)  # not resumed into a table of rows with and without
+
+
+def test_sweep_command_without_criteria_says_so_and_refuses_a_criterion_as_the_map(tmp_path):
+    from click.testing import CliRunner
+
+    from rths_bringup.cli_study import sweep
+
+    out = tmp_path / 'sweep'
+    args = ['--config-dir', str(CONFIG), '-s', 'npc', '--set', 'run.t_stop=0.05', '--grid', 'npc.g_p.y=0,800',
+            '--grid', 'run.exchange_every=1,5', '--perturb', 'transfer.f_n=normal(10,1)', '--runs', '2', '-j', '2',
+            '--no-criteria', '-o', str(out)]
+    refused = CliRunner().invoke(sweep, [*args, '--measure', 'J4_y'])
+    assert refused.exit_code == 2 and '--measure J4_y: a J-criterion, not computed with --no-criteria' in \
+        refused.output
+    assert not out.exists()  # refused before anything is made
+    with checked_figures() as saved:
+        result = CliRunner().invoke(sweep, args)
+    assert result.exit_code == 0, result.output
+    assert saved.paths == [out / 'stability_map.png', out / 'distributions.png']
+    assert '(without the J-criteria)' in result.output and 'J-criteria not computed (--no-criteria)' in result.output
+    table = list(csv.DictReader((out / 'results.csv').open()))
+    assert len(table) == 8 and 'deviation_y' in table[0] and not set(table[0]) & set(CRITERIA)
 
 
 def sweep_command(*args: str) -> list[str]:

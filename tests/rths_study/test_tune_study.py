@@ -35,6 +35,18 @@ def test_tuning_makes_every_plant_stable_where_the_default_gains_do_not(tmp_path
     assert tuned.npc.g_p == result.g_p and tuned.npc.t_lp == result.t_lp
 
 
+def test_tuning_without_the_criteria_chooses_and_scores_as_with_them(tmp_path):
+    """The tuning's sweeps skip the J-criteria: its score reads none, so the same gains and the same scores."""
+    base = scenario('npc', 'run.t_stop=0.1', 'run.exchange_every=5')
+    with Runner(2) as runner:
+        results = [tune(base, runner, tmp_path / str(criteria), PLANTS, runs=2, gains=(0.0, 800.0), lags=(0.05,),
+                        criteria=criteria) for criteria in (False, True)]
+    assert json.dumps(results[0].to_dict()) == json.dumps(results[1].to_dict())  # every score, bit for bit
+    assert results[0].g_p != results[0].default_g_p  # a choice was made (800 diverges at T_x = 0.5 ms)
+    with_j, without_j = ((tmp_path / str(c) / 'default' / 'results.csv').read_text() for c in (True, False))
+    assert 'J4_y' in with_j and 'nrms_ref_y' in without_j and 'J4_y' not in without_j
+
+
 def test_study_report_has_the_maps_the_critical_lines_the_tuning_and_the_monte_carlo(tmp_path):
     out = tmp_path / 'study'
     args = ['--config-dir', str(CONFIG), '--quick', '--set', 'run.t_stop=0.2', '-j', '2', '-o', str(out)]

@@ -86,9 +86,13 @@ def _progress(label: str) -> Iterator[object]:
 @click.option('--map', 'map_axes', metavar='X,Y', help='the two parameters of the stability map (default: '
               'the first two --grid keys)')
 @click.option('--measure', default='deviation_y', show_default=True, help='the stability map\'s colour')
+@click.option('--criteria/--no-criteria', default=True, show_default=True,
+              help='compute the RTHS benchmark\'s J1-J9, FEI and delay per run (more than half a cell\'s CPU); '
+                   'without them the tables lack their columns')
 def sweep(scenario: str | None, params_files: tuple[Path, ...], overrides: tuple[str, ...], config_dir: Path | None,
           grids: tuple[str, ...], perturbs: tuple[str, ...], runs: int, seed: int, out: Path, jobs_: int | None,
-          cluster: str | None, batch: int | None, overwrite: bool, map_axes: str | None, measure: str) -> None:
+          cluster: str | None, batch: int | None, overwrite: bool, map_axes: str | None, measure: str,
+          criteria: bool) -> None:
     """Many runs of the fast engine over a grid and/or a Monte Carlo: a table, a stability map, distributions."""
     from rths_study.spec import plan as make_plan  # noqa: PLC0415 - numpy and numba load only to run
     from rths_study.sweep import run_sweep  # noqa: PLC0415
@@ -104,24 +108,29 @@ def sweep(scenario: str | None, params_files: tuple[Path, ...], overrides: tuple
         raise Refused(f'--map {map_axes}: expected two of the --grid keys ({", ".join(keys) or "none"})')
     if jobs_ is not None and jobs_ < 1:
         raise Refused(f'--jobs {jobs_}: must be at least 1')
-    from rths_study.measures import MEASURES  # noqa: PLC0415
+    from rths_study.measures import CRITERIA, MEASURES  # noqa: PLC0415
 
     if measure not in MEASURES:
         raise Refused(f'--measure {measure}: not a measure of a sweep (one of {", ".join(MEASURES)})')
+    if measure in CRITERIA and not criteria:
+        kept = ', '.join(m for m in MEASURES if m not in CRITERIA)
+        raise Refused(f'--measure {measure}: a J-criterion, not computed with --no-criteria (drop --no-criteria, '
+                      f'or choose one of {kept})')
     if batch is not None and batch < 1:
         raise Refused(f'--batch {batch}: must be at least 1')
     from rths_study.sweep import check_store  # noqa: PLC0415
 
     try:
-        check_store(out, plan, overwrite)  # another sweep there: refused before anything is touched
+        check_store(out, plan, overwrite, criteria)  # another sweep there: refused before anything is touched
     except SweepStoreError as err:
         raise Refused(str(err)) from err
     job = _claim(out, 'sweep', 'rths sweep', overwrite)
-    click.echo(f'sweep: {len(plan.cells)} runs -> {out}', err=True)
+    click.echo(f'sweep: {len(plan.cells)} runs -> {out}{"" if criteria else " (without the J-criteria)"}', err=True)
     with job.stopping():
         with _progress('sweep') as update:
-            outcome = run_sweep(plan, out, jobs_, cluster, batch, overwrite, update)  # type: ignore[arg-type]
-        _sweep_figures(outcome, axes, out, measure)
+            outcome = run_sweep(plan, out, jobs_, cluster, batch, overwrite, update,  # type: ignore[arg-type]
+                                criteria)
+        _sweep_figures(outcome, axes, out, measure, criteria)
         partial = _partial(outcome)
         job.finish(partial)
     from rths_study.measures import ended_early  # noqa: PLC0415
@@ -130,6 +139,9 @@ def sweep(scenario: str | None, params_files: tuple[Path, ...], overrides: tuple
     tables = 'partial tables (results.partial.csv, .json)' if partial else 'tables'
     click.echo(f'{len(outcome.rows)}/{len(plan.cells)} runs done{f"; {early}" if early else " (none diverged)"}; '
                f'{tables} in {out}', err=True)
+    if not criteria:
+        click.echo('J-criteria not computed (--no-criteria): the tables have no J1-J9, FEI or delay_ms columns',
+                   err=True)
     if outcome.interrupted:
         click.echo('interrupted: what is done is kept, run the same command again to complete it', err=True)
         sys.exit(130)
@@ -147,9 +159,10 @@ def _partial(outcome: Outcome) -> str | None:
                                                                             else '')
 
 
-def _sweep_figures(outcome: Outcome, axes: list[str], out: Path, measure: str) -> None:
+def _sweep_figures(outcome: Outcome, axes: list[str], out: Path, measure: str, criteria: bool = True) -> None:
     """The stability map and the distributions; titled partial when runs are missing (named so by the job's end)."""
-    from rths_study.figures import distributions, stability_map  # noqa: PLC0415 - matplotlib loads slowly
+    from rths_study.figures import DISTRIBUTED, distributions, stability_map  # noqa: PLC0415 - matplotlib
+    from rths_study.measures import CRITERIA  # noqa: PLC0415
 
     rows, total = outcome.rows, len(outcome.plan.cells)
     partial = '' if outcome.complete else f'partial, {len(rows)} of {total} runs: '
@@ -158,7 +171,8 @@ def _sweep_figures(outcome: Outcome, axes: list[str], out: Path, measure: str) -
                       title=f'{partial}stability map: {measure}' if partial else '')
     if outcome.plan.perturb and rows:
         stable = sum(r['verdict'] == 'stable' for r in rows)
-        distributions(rows, out / 'distributions.png',
+        shown = DISTRIBUTED if criteria else tuple(m for m in DISTRIBUTED if m not in CRITERIA)
+        distributions(rows, out / 'distributions.png', shown,
                       title=f'{partial}{stable} of {len(rows)} runs stable' if partial else '')
 
 

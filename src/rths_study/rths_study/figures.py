@@ -174,6 +174,8 @@ def distributions(rows: list[Row], path: Path, measures: tuple[str, ...] = DISTR
         ax.xaxis.set_major_locator(MaxNLocator(4))
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         ax.ticklabel_format(axis='x', style='sci', scilimits=(-2, 3))
+    for ax in np.ravel(axes)[len(measures):]:  # fewer measures than panels (a sweep without criteria): blank
+        ax.set_axis_off()
     fig.suptitle(_title(title or f'{len(stable)} of {len(rows)} runs stable'), fontsize=10)
     fig.savefig(path, dpi=DPI)
     plt.close(fig)

@@ -22,6 +22,9 @@ MEASURES = tuple(f'{name}_{dof}' for name in ('deviation', 'nrms_track', 'nrms_r
                                               *(f'J{i}' for i in range(1, 10)), 'fei_amplitude', 'fei_phase',
                                               'fei_delay_ms') for dof in DOFS)
 """Every per-DoF number a sweep records of a run (with rths_study.benchmark's), e.g. for a map's colour."""
+CRITERIA = tuple(m for m in MEASURES if m.startswith(('J', 'fei_', 'delay_ms_')))
+"""Those of `MEASURES` that rths_study.benchmark.of_runs computes (the J-criteria, the FEI, the delay): a sweep
+without its criteria (``rths sweep --no-criteria``) has none of them."""
 
 
 def _rms(values: np.ndarray[Any, np.dtype[np.float64]]) -> float:

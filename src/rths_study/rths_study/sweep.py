@@ -102,8 +102,11 @@ def _reference(key: str, params: Parameters) -> tuple[FastRun, ReferenceScales]:
     return reference
 
 
-def run_task(task: Task) -> list[Row]:
-    """Compute a batch of cells (in a worker): each run, its measures and J-criteria against its reference."""
+def run_task(task: Task, criteria: bool = True) -> list[Row]:
+    """Compute a batch of cells (in a worker): each run's measures and (``criteria``) J-criteria against its reference.
+
+    The criteria cost more than the run itself (their FFTs); a sweep whose reader reads none (a tuning's) skips them.
+    """
     rows: list[Row] = []
     for ident, params, key in task:
         try:
@@ -112,7 +115,10 @@ def run_task(task: Task) -> list[Row]:
         except (RthsError, EquilibriumError) as err:  # a beam that cannot hang from these couplings: a result too
             rows.append({'id': ident, 'verdict': 'failed', 'reason': str(err)})
             continue
-        rows.append({'id': ident, **run_measures(run, reference, scales), **of_runs(run, reference, scales)})
+        row = {'id': ident, **run_measures(run, reference, scales)}
+        if criteria:
+            row.update(of_runs(run, reference, scales))
+        rows.append(row)
     return rows
 
 
@@ -142,16 +148,23 @@ class Outcome:
         return self.missing == 0
 
 
-def _definition(plan: Plan) -> dict[str, Any]:
-    return dict(json.loads(json.dumps({**plan.describe(), 'code': code_version()})))
+def _definition(plan: Plan, criteria: bool = True) -> dict[str, Any]:
+    """What a sweep folder records of its sweep; ``"criteria": false`` only for one without them (as before else)."""
+    return dict(json.loads(json.dumps({**plan.describe(), 'code': code_version(),
+                                       **({} if criteria else {'criteria': False})})))
 
 
-def check_store(folder: Path, plan: Plan, overwrite: bool = False) -> dict[str, Any]:
+def check_store(folder: Path, plan: Plan, overwrite: bool = False, criteria: bool = True) -> dict[str, Any]:
     """The plan's definition as a sweep folder records it; a `SweepStoreError` if ``folder`` holds another sweep."""
-    described = _definition(plan)
+    described = _definition(plan, criteria)
     manifest = folder / MANIFEST
-    if manifest.exists() and not overwrite and json.loads(manifest.read_text(encoding='utf-8'))['definition'] != \
-            described:
+    held = json.loads(manifest.read_text(encoding='utf-8'))['definition'] if manifest.exists() else described
+    if not overwrite and held != described:
+        if {k: v for k, v in held.items() if k != 'criteria'} == {k: v for k, v in described.items()
+                                                                   if k != 'criteria'}:
+            raise SweepStoreError(f'{folder} holds this sweep {"without" if criteria else "with"} the J-criteria; '
+                                  f'run it {"with --no-criteria" if criteria else "without --no-criteria"}, '
+                                  'or choose another --out or pass --overwrite')
         raise SweepStoreError(f'{folder} holds another sweep (or one computed by another version of the '
                               'engine and measures); choose another --out or pass --overwrite')
     return described
@@ -160,11 +173,11 @@ def check_store(folder: Path, plan: Plan, overwrite: bool = False) -> dict[str, 
 class Store:
     """A sweep's folder: its definition, the journal of finished runs, the tables."""
 
-    def __init__(self, folder: Path, plan: Plan, overwrite: bool = False) -> None:
-        self.folder, self.plan = folder, plan
+    def __init__(self, folder: Path, plan: Plan, overwrite: bool = False, criteria: bool = True) -> None:
+        self.folder, self.plan, self.criteria = folder, plan, criteria
         folder.mkdir(parents=True, exist_ok=True)
         manifest = folder / MANIFEST
-        described = check_store(folder, plan, overwrite)
+        described = check_store(folder, plan, overwrite, criteria)
         if not manifest.exists() or overwrite:
             (folder / JOURNAL).unlink(missing_ok=True)
             manifest.write_text(json.dumps({'definition': described, 'cells': [
@@ -213,6 +226,8 @@ class Store:
     def write_tables(self, outcome: Outcome) -> tuple[Path, Path]:
         """results.csv (one line per run, varied values as given) and results.json (with resolved parameters).
 
+        A sweep without its criteria has no criteria's columns, and results.json says ``"criteria": false``.
+
         A sweep with runs missing writes results.partial.csv and .partial.json instead (and removes
         the whole tables' names): a table of part of a sweep never goes by a whole one's name.
         """
@@ -230,7 +245,9 @@ class Store:
             for row in outcome.rows:
                 writer.writerow([row['index'], row['id'], *(row['overrides'][k] for k in keys),
                                  *(_cell(row.get(m)) for m in measures)])
-        json_path.write_text(json.dumps({'sweep': self.plan.describe(), 'complete': outcome.complete,
+        json_path.write_text(json.dumps({'sweep': self.plan.describe(), **({} if self.criteria else
+                                                                          {'criteria': False}),
+                                         'complete': outcome.complete,
                                          'missing': outcome.missing, 'interrupted': outcome.interrupted,
                                          'runs': outcome.rows}, indent=1,
                                         allow_nan=True) + '\n', encoding='utf-8')
@@ -290,13 +307,13 @@ class Runner:
             self._client = Client(self.cluster, timeout=30)  # type: ignore[no-untyped-call]
         return self._client
 
-    def stream(self, tasks: list[Task]) -> Stream:
-        """Submit every batch; yield each as it finishes."""
-        return self._dask(tasks) if self.cluster else self._local(tasks)
+    def stream(self, tasks: list[Task], criteria: bool = True) -> Stream:
+        """Submit every batch (`run_task`, with or without the criteria); yield each as it finishes."""
+        return self._dask(tasks, criteria) if self.cluster else self._local(tasks, criteria)
 
-    def _local(self, tasks: list[Task]) -> Stream:
+    def _local(self, tasks: list[Task], criteria: bool) -> Stream:
         pool = self._local_pool()
-        pending: dict[Future[list[Row]], int] = {pool.submit(run_task, t): len(t) for t in tasks}
+        pending: dict[Future[list[Row]], int] = {pool.submit(run_task, t, criteria): len(t) for t in tasks}
         try:
             while pending:
                 finished, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -310,11 +327,11 @@ class Runner:
             for future in pending:
                 future.cancel()
 
-    def _dask(self, tasks: list[Task]) -> Stream:
+    def _dask(self, tasks: list[Task], criteria: bool) -> Stream:
         from distributed import as_completed  # noqa: PLC0415 - only a cluster run needs it
 
         client = self._dask_client()
-        futures = [client.submit(run_task, t, pure=False) for t in tasks]
+        futures = [client.submit(run_task, t, criteria, pure=False) for t in tasks]
         sizes = {f.key: len(t) for f, t in zip(futures, tasks, strict=True)}
         try:
             for future in as_completed(futures):  # type: ignore[no-untyped-call]
@@ -326,16 +343,19 @@ class Runner:
             client.cancel([f for f in futures if not f.done()])
 
     def sweep(self, plan: Plan, folder: Path, batch: int | None = None, overwrite: bool = False,
-              progress: Progress | None = None) -> Outcome:
-        """Run every cell not yet done, journalling each batch as it arrives; Ctrl-C keeps what is done."""
-        store = Store(folder, plan, overwrite)
+              progress: Progress | None = None, criteria: bool = True) -> Outcome:
+        """Run every cell not yet done, journalling each batch as it arrives; Ctrl-C keeps what is done.
+
+        ``criteria=False``: `run_task` without the J-criteria (`rths_study.measures.CRITERIA`), recorded in the folder.
+        """
+        store = Store(folder, plan, overwrite, criteria)
         done = store.done()
         todo = [c for c in plan.cells if c.ident not in done]
         size = batch or max(1, min(16, math.ceil(len(todo) / (4 * self.jobs))))
         total, finished, lost, interrupted = len(plan.cells), len(plan.cells) - len(todo), 0, False
         if progress:
             progress(finished, total)
-        stream = self.stream(batches(todo, size)) if todo else iter(())
+        stream = self.stream(batches(todo, size), criteria) if todo else iter(())
         try:
             for rows, count in stream:
                 if rows is None:
@@ -358,7 +378,8 @@ class Runner:
 
 
 def run_sweep(plan: Plan, folder: Path, jobs: int | None = None, cluster: str | None = None,
-              batch: int | None = None, overwrite: bool = False, progress: Progress | None = None) -> Outcome:
+              batch: int | None = None, overwrite: bool = False, progress: Progress | None = None,
+              criteria: bool = True) -> Outcome:
     """One sweep on its own local processes (or the cluster); see `Runner.sweep`."""
     with Runner(jobs, cluster) as runner:
-        return runner.sweep(plan, folder, batch, overwrite, progress)
+        return runner.sweep(plan, folder, batch, overwrite, progress, criteria)

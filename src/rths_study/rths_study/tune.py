@@ -4,7 +4,8 @@ The study names "individual tuning" of NPC per DoF as its next step; the RTHS be
 loop over at least 20 perturbed plants. Coordinate descent: for each DoF in turn, each candidate
 G_p (then T_LP) of that DoF, the others held, is run on the same Monte Carlo plants; the
 candidate with the smallest mean NRMS reference error among those with every plant stable is
-kept. Every evaluation is a sweep in the tuning's folder, so an interrupted tuning resumes.
+kept. Every evaluation is a sweep in the tuning's folder, so an interrupted tuning resumes; without the
+J-criteria (`score` reads none of them, and they cost more than the runs: docs/PERFORMANCE.md).
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ class Score:
 
 
 def score(rows: list[Row]) -> Score:
-    """The score of one candidate's runs."""
+    """The score of one candidate's runs: verdicts, NRMS reference errors, deviation (no J-criterion)."""
     stable = [r for r in rows if r['verdict'] == 'stable']
 
     def mean(key: str) -> float:
@@ -100,13 +101,13 @@ class Tuning:
 
 
 def _evaluate(runner: Runner, base: Parameters, key: str, values: list[str], plants: list[str], runs: int,
-              seed: int, folder: Path) -> dict[str, Score]:
+              seed: int, folder: Path, criteria: bool = False) -> dict[str, Score]:
     grid = [f'{key}={",".join(values)}'] if values else []
     p = plan(base, grid, plants, seed, runs if plants else 1)
     try:
-        outcome = runner.sweep(p, folder)
+        outcome = runner.sweep(p, folder, criteria=criteria)
     except SweepStoreError:  # an earlier tuning with other options: replace it
-        outcome = runner.sweep(p, folder, overwrite=True)
+        outcome = runner.sweep(p, folder, overwrite=True, criteria=criteria)
     if not outcome.complete:
         raise SweepIncompleteError(f'{outcome.missing} runs of {folder} did not finish (rerun to complete them)',
                                    outcome.interrupted)
@@ -129,11 +130,14 @@ def _text(value: float) -> str:
 
 def tune(base: Parameters, runner: Runner, folder: Path, plants: list[str] | None = None, runs: int = 20,
          seed: int = 0, gains: tuple[float, ...] = GAINS, lags: tuple[float, ...] = LAGS, rounds: int = 1,
-         say: Say | None = None) -> Tuning:
-    """Coordinate descent over G_p then T_LP, DoF by DoF (y first: the study's oscillation is vertical)."""
+         say: Say | None = None, criteria: bool = False) -> Tuning:
+    """Coordinate descent over G_p then T_LP, DoF by DoF (y first: the study's oscillation is vertical).
+
+    ``criteria``: its sweeps compute the J-criteria too (the same choice; tables with their columns).
+    """
     base = with_overrides(base, **{'npc.enabled': 'true'})
     plants = list(PLANTS if plants is None else plants)
-    default = _evaluate(runner, base, '', [], plants, runs, seed, folder / 'default')['']
+    default = _evaluate(runner, base, '', [], plants, runs, seed, folder / 'default', criteria)['']
     current, steps = base, []
     for r in range(rounds):
         for dof in ('y', 'x', 'phi'):
@@ -142,7 +146,8 @@ def tune(base: Parameters, runner: Runner, folder: Path, plants: list[str] | Non
                 schema_key, index = split_key(key)
                 now = getattr(current.npc, schema_key.split('.')[1])[index]
                 values = list(dict.fromkeys([_text(now), *(_text(v) for v in candidates)]))
-                scores = _evaluate(runner, current, key, values, plants, runs, seed, folder / f'round{r}-{key}')
+                scores = _evaluate(runner, current, key, values, plants, runs, seed, folder / f'round{r}-{key}',
+                                    criteria)
                 kept = min(values, key=lambda v: (scores[v].cost, v != _text(now)))
                 if not math.isfinite(scores[kept].cost):
                     kept = _text(now)
@@ -152,5 +157,5 @@ def tune(base: Parameters, runner: Runner, folder: Path, plants: list[str] | Non
                 steps.append(Step(key, scores, kept))
                 if say:
                     say(step_text(key, _text(now), kept, scores))
-    tuned = _evaluate(runner, current, '', [], plants, runs, seed, folder / 'tuned')['']
+    tuned = _evaluate(runner, current, '', [], plants, runs, seed, folder / 'tuned', criteria)['']
     return Tuning(current.npc.g_p, current.npc.t_lp, base.npc.g_p, base.npc.t_lp, default, tuned, steps)
