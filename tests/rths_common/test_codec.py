@@ -134,3 +134,34 @@ def test_a_node_input_reader_decodes_every_layout_like_decode_stamped():
     with pytest.raises(cdr.CdrError, match='encapsulation'):
         reader.decode(b'\x00\x07\x00\x00' + bytes(world.size - 4))
     assert reader.decode(world.encode(10, values)) == (10, values)  # and back on the fast path
+
+
+@pytest.mark.parametrize('frame_id', ['world', 'w', 'a_longer_frame'])
+def test_a_node_output_encoder_and_its_journal_record_are_encode_and_add_bytes(frame_id, tmp_path):
+    """The loop's bound encoders (`rths_common.lockstep_wire`) give exactly the bytes of encode and JournalWriter.add."""
+    from rths_common import lockstep_wire  # noqa: PLC0415 - loads rclpy, as the codec tests above do
+    from rths_common.journal import RECORD, JournalWriter  # noqa: PLC0415
+    from rths_common.topics import CLOCK_TOPIC, CONTACT_HEEL, IP_COMMAND, NPC_RATIO, WRENCH_MEASURED  # noqa: PLC0415
+
+    rng = random.Random(7)
+    topics = (IP_COMMAND, WRENCH_MEASURED, CONTACT_HEEL, NPC_RATIO, CLOCK_TOPIC)
+    with JournalWriter(tmp_path / 'a.journal', [t.name for t in topics]) as journal:
+        for index, topic in enumerate(topics):
+            encode = lockstep_wire.encoder(topic, frame_id)
+            record = lockstep_wire.record_encoder(topic, frame_id, index)
+            n = {IP_COMMAND: 3, WRENCH_MEASURED: 3, CONTACT_HEEL: 2, NPC_RATIO: 3, CLOCK_TOPIC: 0}[topic]
+            for j in (0, 1, 9_999, 10_000, 123_456_789, 2**40 + 3):
+                stamp = j * 100_000
+                value = tuple(rng.uniform(-1e3, 1e3) for _ in range(n))
+                if topic is CLOCK_TOPIC:
+                    expected = cdr.encode_clock(stamp)
+                else:
+                    layout = cdr.StampedLayout(frame_id, cdr.DOUBLES[topic.msgtype])
+                    fields = lockstep_wire.fields_of(topic)
+                    expected = layout.encode(stamp, value if fields is None else fields(value))
+                assert encode(stamp, value) == expected
+                packed = record(stamp, value)
+                assert packed == RECORD.pack(index, stamp, len(expected)) + expected
+                before = len(journal._parts)
+                journal.add(topic.name, stamp, expected)
+                assert journal._parts[before] == packed  # add's record, byte for byte

@@ -11,9 +11,10 @@ written by other tools read too.
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -31,6 +32,10 @@ DOUBLES = {
     'geometry_msgs/msg/Vector3Stamped': 3,
 }
 CLOCK = 'rosgraph_msgs/msg/Clock'
+Fields = Callable[[Any], Sequence[float]]
+"""The doubles of a value in message order (a codec's: `rths_common.planar.pose_to_fields`)."""
+Encoder = Callable[[int, Any], bytes]
+"""(stamp in ns, value) to the bytes of one message, or of one journal record."""
 
 
 def split_stamp(stamp_ns: int) -> tuple[int, int]:
@@ -79,6 +84,35 @@ class StampedLayout:
         """One serialised message."""
         sec, nanosec = split_stamp(stamp_ns)
         return self._struct.pack(_LITTLE, sec, nanosec, len(self._fid), self._fid, *values)
+
+    def encoder(self, fields: Fields | None = None) -> Encoder:
+        """``encode(stamp_ns, fields(value))`` with its struct and frame bound once: the same bytes, fewer calls.
+
+        A node's loop encodes every output once per exchange through this (``fields``: the codec's
+        doubles of a value, e.g. `rths_common.planar.pose_to_fields`; None: the value is its doubles).
+        """
+        pack, fid, length = self._struct.pack, self._fid, len(self._fid)
+        if fields is None:
+            return lambda stamp_ns, value: pack(_LITTLE, stamp_ns // NS_PER_S, stamp_ns % NS_PER_S, length, fid,
+                                                *value)
+        convert = fields
+        return lambda stamp_ns, value: pack(_LITTLE, stamp_ns // NS_PER_S, stamp_ns % NS_PER_S, length, fid,
+                                            *convert(value))
+
+    def record_encoder(self, head: struct.Struct, index: int, fields: Fields | None = None) -> Encoder:
+        """A journal record of topic ``index``: ``head`` (topic index, stamp, size) and the message, in one pack.
+
+        The bytes are ``head``'s packed before `encoder`'s message (as `rths_common.journal.JournalWriter.add`
+        writes them); the message is the record's tail from ``head.size`` on.
+        """
+        pack = struct.Struct(head.format + self._struct.format[1:]).pack
+        fid, length, size = self._fid, len(self._fid), self.size
+        if fields is None:
+            return lambda stamp_ns, value: pack(index, stamp_ns, size, _LITTLE, stamp_ns // NS_PER_S,
+                                                stamp_ns % NS_PER_S, length, fid, *value)
+        convert = fields
+        return lambda stamp_ns, value: pack(index, stamp_ns, size, _LITTLE, stamp_ns // NS_PER_S,
+                                            stamp_ns % NS_PER_S, length, fid, *convert(value))
 
     def encode_many(self, stamps_ns: npt.NDArray[np.int64], values: npt.NDArray[np.float64]) -> bytes:
         """Messages for every row, concatenated; message i is bytes [i·size, (i+1)·size)."""
@@ -168,6 +202,12 @@ _CLOCK = struct.Struct('<4siI')
 def encode_clock(stamp_ns: int) -> bytes:
     """A serialised rosgraph_msgs/Clock."""
     return _CLOCK.pack(_LITTLE, *split_stamp(stamp_ns))
+
+
+def clock_record_encoder(head: struct.Struct, index: int) -> Encoder:
+    """A journal record of a Clock (topic ``index``): ``head`` and the message in one pack, as `record_encoder`."""
+    pack, size = struct.Struct(head.format + _CLOCK.format[1:]).pack, _CLOCK.size
+    return lambda stamp_ns, _value: pack(index, stamp_ns, size, _LITTLE, stamp_ns // NS_PER_S, stamp_ns % NS_PER_S)
 
 
 def encode_clocks(stamps_ns: npt.NDArray[np.int64]) -> bytes:

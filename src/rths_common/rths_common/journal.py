@@ -48,14 +48,18 @@ class JournalWriter:
 
     def add(self, topic: str, stamp_ns: int, data: bytes) -> None:
         """One message, kept until the next `flush`."""
-        self._parts.append(RECORD.pack(self.index[topic], stamp_ns, len(data)))
-        self._parts.append(data)
+        self._parts.append(RECORD.pack(self.index[topic], stamp_ns, len(data)) + data)
+        self.count += 1
+
+    def append(self, record: bytes) -> None:
+        """One whole record packed by the caller: `RECORD` and the message (`cdr.StampedLayout.record_encoder`)."""
+        self._parts.append(record)
         self.count += 1
 
     @property
     def pending(self) -> int:
         """Messages added since the last `flush`."""
-        return len(self._parts) // 2
+        return len(self._parts)
 
     def flush(self) -> None:
         """Everything added so far to the file (the operating system's cache: it outlives this process)."""

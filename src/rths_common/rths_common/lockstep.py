@@ -18,7 +18,7 @@ import math
 import os
 import time
 from array import array
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from rclpy.logging import get_logger
@@ -39,7 +39,7 @@ from rths_common.session import (
     write_status,
 )
 from rths_common.status import ERROR, LEVEL_OF_SAFETY, OK, WARN, Diagnostics, Report
-from rths_common.step import BlockModel, Inputs
+from rths_common.step import BlockModel, Inputs, Values
 from rths_common.stops import PEER_STOPPED
 
 STOP_ACK_S = 1.5
@@ -137,38 +137,46 @@ class LockstepNode(LockstepIO):
         model = self.model = self.factory(self.params, start)
         self.report.update(model.report())
         self.phase = 'running'
-        ahead: set[str] = set()
         t_x = self.exchange_ns * 1e-9
         rt = self.params.realtime
         pacer = self.pacer = realtime.Pacer(self.exchange_ns) if rt.enabled and self.master else None
         leads = block.leads and pacer is None  # a paced master sends nothing before its release
         late_run, late_limit = 0, rt.late_limit
         busy, now = self.busy_ns, time.monotonic_ns
+        # the exchange positionally (`BlockModel.give`/`step`, as the engine runs it), each input and output
+        # through its own closure (`rths_common.lockstep_wire`): the per-sample path of the node
+        give, step = model.give, model.step
+        needs = [self.receiver(t) for t in block.needs]
+        then = [(t.name, self.receiver(t)) for t in block.then]
+        needed = {t.name: i for i, t in enumerate(block.needs)}
+        given_to = [(t.name, self.sender(t)) for t in block.gives]
+        send_of = dict(given_to)
+        ahead: Mapping[str, Values] = {}
         for j in range(self.exchanges):
             began = pacer.release(j) if pacer is not None and j else now()
             self._waited_ns = 0
-            have = dict(start) if j == 0 else {}
-            for topic in block.needs:
-                if topic.name not in have:
-                    have[topic.name] = self.receive(topic.name, j)
-            given = model.outputs(j, have)
-            for topic in block.gives:
-                if topic.name not in ahead:
-                    self.publish(topic.name, j, given[topic.name])
+            if j:
+                have = [receive(j) for receive in needs]
+            else:  # the start inputs stand for exchange 0's
+                have = [start[t.name] if t.name in start else receive(0)
+                        for t, receive in zip(block.needs, needs, strict=True)]
+            given = give(j, *have)
+            for (name, send), value in zip(given_to, given, strict=True):
+                if name not in ahead:
+                    send(j, value)
             self.last_stamp = j
             if j == last:
                 busy[j] = now() - began - self._waited_ns
                 break
-            ahead = set()
+            ahead = {}
             if leads:
                 sent = model.ahead()
                 if sent is not None:
                     for topic_name, value in sent.items():
-                        self.publish(topic_name, j + 1, value)
-                    ahead = set(sent)
-            for topic in block.then:
-                if topic.name not in have:
-                    have[topic.name] = self.receive(topic.name, j)
+                        send_of[topic_name](j + 1, value)
+                    ahead = sent
+            late = [have[needed[name]] if name in needed else start[name] if not j and name in start else receive(j)
+                    for name, receive in then]
             if pacer is not None and not j:
                 # exchange 0 is the handshake: the peers leave their start-up one by one, so the clock
                 # starts when its feedback is back, and exchange 1 is released at once (t_0 + T_x = now)
@@ -181,7 +189,7 @@ class LockstepNode(LockstepIO):
             if self.stop_requested is not None:
                 busy[j] = now() - began - self._waited_ns
                 raise self._requested_stop(j, *self.stop_requested)
-            model.advance(j, have)
+            step(j, *late)
             busy[j] = now() - began - self._waited_ns
             self.progress(j * t_x)
         model.end()  # after the last exchange's samples went out: the rig ramps home off the loop's clock

@@ -19,17 +19,17 @@ from pathlib import Path
 
 from rclpy.node import Node
 
-from rths_common import cdr
+from rths_common import cdr, lockstep_wire
 from rths_common.errors import LockstepError
 from rths_common.handshake import TOPIC as HANDSHAKE
 from rths_common.handshake import Handshake
 from rths_common.journal import JournalWriter
-from rths_common.planar import pose_from_fields, pose_to_fields, wrench_from_fields, wrench_to_fields
+from rths_common.planar import pose_from_fields, wrench_from_fields
 from rths_common.ros import PUBLISH_ERROR, RawInput, RawOutput
 from rths_common.session import JOURNAL_DIR_ENV, NodeSession
-from rths_common.step import Block, Values, as_wrench, loop_of
+from rths_common.step import Block, Values, loop_of
 from rths_common.stops import TOPIC as STOP
-from rths_common.topics import CLOCK, POSE, STATUS_TOPICS, TOPICS, WRENCH, Topic
+from rths_common.topics import POSE, STATUS_TOPICS, TOPICS, Topic
 
 SETTLE_S = 0.5
 """Pause between the last match and the first sample."""
@@ -107,7 +107,7 @@ class LockstepIO(NodeSession):
         frame = p.ros.frame_id
         self.handshake = Handshake(self.node, name, p)  # first: discovered with the node, before its loop topics
         self._outputs = {t.name: RawOutput(self.node, t) for t in self.block.gives}
-        self._encode = {t.name: self._encoder(t, frame) for t in self.block.gives}
+        self._encode = {t.name: lockstep_wire.encoder(t, frame) for t in self.block.gives}
         # topics no node of the loop reads go out in bursts: one wake-up of the recorder per burst
         self._batched = {t.name for t in self.block.gives if not self.consumers_of[t.name]}
         self._batch_limit = p.ros.record_batch * max(len(self._batched), 1)
@@ -125,17 +125,6 @@ class LockstepIO(NodeSession):
         """Per loop input, the samples of a second publisher that were not used (docs/ARCHITECTURE.md)."""
         self._waited_ns = 0
         """In the exchange under way, the time spent waiting for inputs (ns)."""
-
-    @staticmethod
-    def _encoder(topic: Topic, frame: str) -> Callable[[int, Values], bytes]:
-        if topic.msgtype == CLOCK:
-            return lambda stamp, _values: cdr.encode_clock(stamp)
-        layout = cdr.StampedLayout(frame, cdr.DOUBLES[topic.msgtype])
-        if topic.msgtype == POSE:
-            return lambda stamp, pose: layout.encode(stamp, pose_to_fields(pose))  # type: ignore[arg-type]
-        if topic.msgtype == WRENCH:
-            return lambda stamp, wrench: layout.encode(stamp, wrench_to_fields(as_wrench(wrench)))
-        return layout.encode
 
     def apply_live(self, keys: set[str]) -> None:
         """ros.live_every set while running: from the next record-only sample on."""
@@ -317,7 +306,10 @@ class LockstepIO(NodeSession):
         meanwhile do not wake the node; they wait in their readers until asked for.
         """
         entry = self._inputs[topic]
-        values = self._take(entry)
+        return self._received(entry, j, self._take(entry))
+
+    def _received(self, entry: _Input, j: int, values: tuple[float, ...] | None) -> tuple[float, float, float]:
+        """`receive` once the first take gave ``values`` (None: nothing in order yet, so wait)."""
         if values is None:
             waiting = time.monotonic_ns()
             values = self._flush_while_idle(entry)
@@ -329,6 +321,16 @@ class LockstepIO(NodeSession):
                                 f'{j * self.exchange_ns * 1e-9:.4f} s from {entry.producer} carries a '
                                 f'non-finite value {values}', topic=self._resolved(entry.raw.topic), sample=j * self.n)
         return entry.decode(values)
+
+    def sender(self, topic: Topic) -> lockstep_wire.Sender:
+        """`publish` of one output, bound once for the loop; a node that overrides `publish` (a fault test) keeps it."""
+        if type(self).publish is not LockstepIO.publish:
+            return lambda j, values: self.publish(topic.name, j, values)
+        return lockstep_wire.sender(self, topic)
+
+    def receiver(self, topic: Topic) -> lockstep_wire.Receiver:
+        """`receive` of one input, bound once for the loop (`rths_common.lockstep_wire.receiver`)."""
+        return lockstep_wire.receiver(self, topic)
 
     def _wait_for(self, entry: _Input, j: int) -> tuple[float, ...]:
         """Wait for the input's sample of exchange j; past the timeout a `LockstepError` naming it."""
@@ -354,8 +356,10 @@ class LockstepIO(NodeSession):
     def _take(self, entry: _Input) -> tuple[float, ...] | None:
         """The doubles of the input's next sample if it has arrived (its stamp checked), else None."""
         taken = entry.raw.take()
-        if taken is None:
-            return None
+        return None if taken is None else self._accept(entry, taken)
+
+    def _accept(self, entry: _Input, taken: tuple[int, tuple[float, ...], int]) -> tuple[float, ...] | None:
+        """The doubles of a taken sample if it is the input's next (its stamp checked); None for a foreign one."""
         stamp, values, sequence = taken
         if entry.sequence >= 0 and sequence != entry.sequence + 1:
             self._foreign(entry, stamp, sequence)

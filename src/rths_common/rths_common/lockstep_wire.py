@@ -1,0 +1,114 @@
+"""A lock-step node's per-sample path: each output's sender and each input's receiver, bound once at the loop's start.
+
+A node publishes each output and takes each input once per exchange. Bound as one closure each
+(the encoder with its struct, the publisher, the journal, the stamp discipline), a sample
+costs a few calls instead of a dozen lookups and calls: on a machine where the four nodes and
+the recorder share two CPUs, that CPU is the loop's step (docs/PERFORMANCE.md, "The distributed
+loop"). The bytes are those of `rths_common.cdr.StampedLayout.encode` and
+`rths_common.journal.JournalWriter.add`, and every check of an input is
+`rths_common.lockstep_io.LockstepIO.receive`'s: a sample that is not the next one in order
+goes the general way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+from rths_common import cdr
+from rths_common.journal import RECORD
+from rths_common.planar import pose_to_fields, wrench_to_fields
+from rths_common.ros import PUBLISH_ERROR
+from rths_common.step import Values, as_wrench
+from rths_common.topics import CLOCK, POSE, WRENCH, Topic
+
+if TYPE_CHECKING:
+    from rths_common.lockstep_io import LockstepIO
+
+Sender = Callable[[int, Values], None]
+"""``send(j, value)``: an output's value of exchange j, published (or journaled) as `LockstepIO.publish` does."""
+Receiver = Callable[[int], tuple[float, float, float]]
+"""``receive(j)``: an input's decoded value of exchange j, as `LockstepIO.receive` gives it."""
+
+
+def wrench_fields(value: Values) -> tuple[float, float, float, float, float, float]:
+    """The six doubles of a wrench topic's value (a planar force has no moment: `as_wrench`)."""
+    return wrench_to_fields(as_wrench(value))
+
+
+def fields_of(topic: Topic) -> cdr.Fields | None:
+    """The codec's doubles of a topic's value (None: the value is its doubles, as a vector's)."""
+    return pose_to_fields if topic.msgtype == POSE else wrench_fields if topic.msgtype == WRENCH else None
+
+
+def encoder(topic: Topic, frame: str) -> cdr.Encoder:
+    """(stamp, value) to the message's bytes: a Clock carries only the stamp."""
+    if topic.msgtype == CLOCK:
+        return lambda stamp, _values: cdr.encode_clock(stamp)
+    return cdr.StampedLayout(frame, cdr.DOUBLES[topic.msgtype]).encoder(fields_of(topic))
+
+
+def record_encoder(topic: Topic, frame: str, index: int) -> cdr.Encoder:
+    """(stamp, value) to a journal record of the message (topic ``index`` of the journal), in one pack."""
+    if topic.msgtype == CLOCK:
+        return cdr.clock_record_encoder(RECORD, index)
+    return cdr.StampedLayout(frame, cdr.DOUBLES[topic.msgtype]).record_encoder(RECORD, index, fields_of(topic))
+
+
+def sender(io: LockstepIO, topic: Topic) -> Sender:
+    """The output's `LockstepIO.publish` as one closure: at once on a loop topic, gathered on a record-only one."""
+    name, exchange_ns = topic.name, io.exchange_ns
+    publish = io._outputs[name].publish
+    if name not in io._batched:
+        encode = io._encode[name]
+
+        def send_now(j: int, value: Values) -> None:
+            stamp = j * exchange_ns
+            data = encode(stamp, value)
+            try:
+                publish(data)
+            except PUBLISH_ERROR as err:
+                raise io._blocked(name, stamp, err) from err
+
+        return send_now
+    pending = io._pending.append
+    journal = io._journal
+    if journal is None:
+        encode = io._encode[name]
+        return lambda j, value: pending((publish, encode(j * exchange_ns, value)))
+    record = record_encoder(topic, io.params.ros.frame_id, journal.index[name])
+    append, head = journal.append, RECORD.size
+
+    def send_journaled(j: int, value: Values) -> None:
+        data = record(j * exchange_ns, value)
+        append(data)
+        if not j % io._live_every:  # live for viewers every ros.live_every-th exchange (set while running too)
+            pending((publish, data[head:]))
+
+    return send_journaled
+
+
+def receiver(io: LockstepIO, topic: Topic) -> Receiver:
+    """The input's `LockstepIO.receive` as one closure: the next sample in order taken and decoded at once.
+
+    Anything else (no sample yet, another stamp or publisher, a non-finite value) goes through
+    `LockstepIO.receive`'s own steps, which wait, refuse or stop exactly as there.
+    """
+    entry = io._inputs[topic.name]
+    take, decode, exchange_ns, isfinite = entry.raw.take, entry.decode, io.exchange_ns, math.isfinite
+    accept, received = io._accept, io._received
+
+    def receive(j: int) -> tuple[float, float, float]:
+        taken = take()
+        if taken is None:
+            return received(entry, j, None)
+        stamp, values, sequence = taken
+        if stamp == entry.next_stamp and (sequence == entry.sequence + 1 or entry.sequence < 0):
+            entry.next_stamp, entry.sequence = stamp + exchange_ns, sequence
+            if isfinite(sum(values)):
+                return decode(values)
+            return received(entry, j, values)  # refuses it, naming the value
+        return received(entry, j, accept(entry, taken))
+
+    return receive
