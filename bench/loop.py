@@ -96,6 +96,82 @@ class CpuSampler:
         return at(end) - at(start)
 
 
+PROCESSES = ('num_node', 'transfer_node', 'exp_node', 'npc_node', 'recorder')
+"""The processes of a run, as their command lines name them (the module of each node, the recorder's)."""
+
+
+class ProcessCpu:
+    """CPU time of each process of a run (/proc/PID/stat: user + system, every thread), sampled in a thread.
+
+    Unlike /proc/stat's busy time it counts only the run's processes, so it holds on a machine
+    other work shares.
+    """
+
+    def __init__(self, root_pid: int) -> None:
+        self.root_pid = root_pid
+        self.samples: list[tuple[float, dict[str, float]]] = []
+        self._stop = threading.Event()
+        self._tick = os.sysconf('SC_CLK_TCK')
+        self._names: dict[int, str] = {}
+
+    def _descendants(self) -> list[int]:
+        children: dict[int, list[int]] = {}
+        for entry in os.scandir('/proc'):
+            if entry.name.isdigit():
+                with contextlib.suppress(OSError, IndexError, ValueError):
+                    stat = Path(entry.path, 'stat').read_text().rsplit(')', 1)[1].split()
+                    children.setdefault(int(stat[1]), []).append(int(entry.name))
+        found, todo = [], [self.root_pid]
+        while todo:
+            pid = todo.pop()
+            found.append(pid)
+            todo.extend(children.get(pid, []))
+        return found
+
+    def _name(self, pid: int) -> str | None:
+        if pid not in self._names:
+            with contextlib.suppress(OSError):
+                line = Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
+                self._names[pid] = next((name for name in PROCESSES if name in line), '')
+        return self._names.get(pid) or None
+
+    def _run(self) -> None:
+        pids: list[int] = []
+        last_scan = 0.0
+        while not self._stop.is_set():
+            now = time.time()
+            if now - last_scan > 0.5:  # the processes start and end now and then: look for them twice a second
+                pids, last_scan = self._descendants(), now
+            cpu: dict[str, float] = {}
+            for pid in pids:
+                name = self._name(pid)
+                if name is None:
+                    continue
+                with contextlib.suppress(OSError, IndexError, ValueError):
+                    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+                    cpu[name] = (int(fields[11]) + int(fields[12])) / self._tick  # utime, stime
+            self.samples.append((now, cpu))
+            self._stop.wait(CPU_SAMPLE_S)
+
+    def start(self) -> None:
+        """Sample until `stop`."""
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        """The last sample taken."""
+        self._stop.set()
+        self._thread.join()
+
+    def between(self, start: float, end: float) -> dict[str, float]:
+        """CPU seconds of each process from ``start`` to ``end`` (seconds since the epoch), to the nearest samples."""
+        def at(when: float) -> dict[str, float]:
+            return min(self.samples, key=lambda sample: abs(sample[0] - when))[1]
+
+        first, last = at(start), at(end)
+        return {name: last[name] - first.get(name, 0.0) for name in PROCESSES if name in last}
+
+
 def peer(role: str, round_trips: int, plain: bool) -> None:
     """One side of the ping-pong (run in its own process); ``plain``: messages and spin_once instead of raw CDR."""
     import rclpy  # noqa: PLC0415 - only in the peer processes
@@ -203,15 +279,26 @@ def loop(scenario: str, root: Path = ROOT) -> dict[str, float]:
         env['PYTHONPATH'] = os.pathsep.join(str(root / 'src' / p) for p in PACKAGES)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / scenario
-        subprocess.run([sys.executable, '-m', 'rths_bringup', 'run', '-s', scenario, '-o', str(out), '--domain-id',
-                        str(LOOP_DOMAIN)], cwd=root, env=env, check=True, capture_output=True, timeout=1800)
+        run = subprocess.Popen([sys.executable, '-m', 'rths_bringup', 'run', '-s', scenario, '-o', str(out),
+                                '--domain-id', str(LOOP_DOMAIN)], cwd=root, env=env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True)
+        processes = ProcessCpu(run.pid)
+        processes.start()
+        try:
+            _, stderr = run.communicate(timeout=1800)
+        finally:
+            processes.stop()
+        if run.returncode:
+            raise RuntimeError(f'rths run -s {scenario} failed ({run.returncode}): {stderr[-2000:]}')
         summary = json.loads((out / 'summary.json').read_text())
     assert summary['finished'], summary['reason']
     steps = summary['samples'] - 1
     first, last = summary['extra']['loop_window_epoch_s']
+    per_process = processes.between(first, last)
     return {'steps': steps, 'loop_s': summary['extra']['loop_wall_time_s'], 'run_s': summary['wall_time_s'],
             'simulated_s': steps * 1e-4, 'cpu_s': sum(v for v in summary['extra']['cpu_s'].values() if v),
             'loop_from': first, 'loop_to': last,
+            **{f'cpu {name}': cpu / steps * 1e6 for name, cpu in per_process.items()},
             **{f'timeline {phase}': at for phase, at in summary['extra']['timeline_s'].items()}}
 
 
@@ -275,6 +362,7 @@ def measure(round_trips: int, scenario: str, baseline: Path | None = None) -> di
     if baseline is not None:
         before = loop(scenario, baseline)
         figures['baseline_step_us'] = before['loop_s'] / before['steps'] * 1e6
+        figures |= {f'baseline {key}': value for key, value in before.items() if key.startswith('cpu ')}
     return figures
 
 
@@ -304,13 +392,22 @@ def report(f: dict[str, float], scenario: str) -> None:
     print(f'step / raw hop = {step / hop:.2f} hops (target <= 2: {verdict(step <= 2 * hop)})'
           + ''.join(f'; {step / median:.2f} hops of the hop on {name}' for name, median in pinned.items()))
     print(f'step / plain rclpy hop = {step / plain:.2f} hops (target <= 3: {verdict(step <= 3 * plain)})')
+    print('CPU per step of each process over the recorded loop (/proc/PID/stat): '
+          + process_cpu(f, 'cpu '))
     if 'baseline_step_us' in f:
         before = f['baseline_step_us']
         print(f'the baseline checkout\'s loop with recording, right after: {before:.1f} us per step = '
               f'{before / hop:.2f} raw hops; this one / baseline = {step / before:.3f}')
+        print('  its CPU per step of each process: ' + process_cpu(f, 'baseline cpu '))
     print(f'real-time factor: loop {f["rtf_loop"]:.3f} (target >= 0.25: {verdict(f["rtf_loop"] >= 0.25)}), whole '
           f'run {f["rtf_run"]:.3f} with start-up, writing the bag and teardown ({verdict(f["rtf_run"] >= 0.25)}); '
           f'goal 1.0')
+
+
+def process_cpu(f: dict[str, float], prefix: str) -> str:
+    """'num_node 40.1 us, ..., all five 190.2 us' of the figures whose keys start with ``prefix``."""
+    cpu = {key.removeprefix(prefix): value for key, value in f.items() if key.startswith(prefix)}
+    return ', '.join(f'{name} {value:.1f} us' for name, value in cpu.items()) + f'; all {sum(cpu.values()):.1f} us'
 
 
 def summarise(runs: list[dict[str, float]]) -> None:
@@ -332,6 +429,14 @@ def summarise(runs: list[dict[str, float]]) -> None:
     print(f'CPU bound on the step with recording: median {statistics.median(bounds):.2f} raw hops '
           f'(above 2 in {sum(b > 2 for b in bounds)} of {len(bounds)} runs), CPU per step median '
           f'{median("cpu_step_us"):.1f} us, without a recorder {median("unrecorded_cpu_step_us"):.1f} us')
+    if all('baseline_step_us' in run for run in runs):
+        ratios = [run['step_us'] / run['baseline_step_us'] for run in runs]
+        print(f'this one / baseline (recorded loop, right after each other): median {statistics.median(ratios):.3f} '
+              f'(runs: {", ".join(f"{r:.3f}" for r in ratios)}); baseline step median '
+              f'{median("baseline_step_us"):.1f} us = {median("baseline_step_us") / median("hop_us"):.2f} raw hops')
+        for prefix, label in (('cpu ', 'this one'), ('baseline cpu ', 'baseline')):
+            keys = [key for key in runs[0] if key.startswith(prefix)]
+            print(f'CPU per step, {label} (medians): ' + process_cpu({key: median(key) for key in keys}, prefix))
     print(f'real-time factor: loop median {median("rtf_loop"):.3f} ({met([r["rtf_loop"] >= 0.25 for r in runs])}), '
           f'whole run median {median("rtf_run"):.3f} ({met([r["rtf_run"] >= 0.25 for r in runs])})')
 

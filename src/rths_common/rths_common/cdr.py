@@ -23,6 +23,8 @@ from rths_common.errors import CdrError
 
 NS_PER_S = 1_000_000_000
 _LITTLE = b'\x00\x01\x00\x00'
+LITTLE_ENDIAN = _LITTLE
+"""The encapsulation of plain little-endian CDR, as rmw_fastrtps writes it."""
 _BIG = b'\x00\x00\x00\x00'
 _HEADER = 4  # encapsulation; CDR alignment counts from the byte after it
 
@@ -113,6 +115,18 @@ class StampedLayout:
         convert = fields
         return lambda stamp_ns, value: pack(index, stamp_ns, size, _LITTLE, stamp_ns // NS_PER_S,
                                             stamp_ns % NS_PER_S, length, fid, *convert(value))
+
+    @cached_property
+    def reading(self) -> tuple[struct.Struct, bytes]:
+        """How to read a message of exactly this layout in one unpack, and the frame's bytes that tell it.
+
+        The struct's fields: encapsulation, sec, nanosec, the frame_id's length and bytes (compare with
+        the signature returned beside it), then the doubles. A node's inputs come from peers of its own
+        frame_id: its loop reads them so, and anything else with `StampedReader`, which reads every layout.
+        """
+        signature = struct.pack('<I', len(self._fid)) + self._fid
+        gap = self.values_offset - _HEADER - 8 - len(signature)
+        return struct.Struct(f'<4siI{len(signature)}s{gap}x{self.n_doubles}d'), signature
 
     def encode_many(self, stamps_ns: npt.NDArray[np.int64], values: npt.NDArray[np.float64]) -> bytes:
         """Messages for every row, concatenated; message i is bytes [i·size, (i+1)·size)."""

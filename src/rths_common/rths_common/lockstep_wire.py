@@ -96,19 +96,29 @@ def receiver(io: LockstepIO, topic: Topic) -> Receiver:
     `LockstepIO.receive`'s own steps, which wait, refuse or stop exactly as there.
     """
     entry = io._inputs[topic.name]
-    take, decode, exchange_ns, isfinite = entry.raw.take, entry.decode, io.exchange_ns, math.isfinite
+    raw = entry.raw
+    take, msg_class, taken_as = raw.take_serialized, raw.msg_class, raw.decode
+    reading, signature = cdr.StampedLayout(io.params.ros.frame_id, cdr.DOUBLES[topic.msgtype]).reading
+    unpack, size, little, ns_per_s = reading.unpack, reading.size, cdr.LITTLE_ENDIAN, cdr.NS_PER_S
+    decode, exchange_ns, isfinite = entry.decode, io.exchange_ns, math.isfinite
     accept, received = io._accept, io._received
 
     def receive(j: int) -> tuple[float, float, float]:
-        taken = take()
+        taken = take(msg_class, True)
         if taken is None:
             return received(entry, j, None)
-        stamp, values, sequence = taken
-        if stamp == entry.next_stamp and (sequence == entry.sequence + 1 or entry.sequence < 0):
-            entry.next_stamp, entry.sequence = stamp + exchange_ns, sequence
-            if isfinite(sum(values)):
-                return decode(values)
-            return received(entry, j, values)  # refuses it, naming the value
-        return received(entry, j, accept(entry, taken))
+        data, info = taken
+        sequence = info['publication_sequence_number']
+        if len(data) == size:  # the peers' layout: one unpack, then the stamp and the sequence checked
+            fields = unpack(data)
+            if (fields[0] == little and fields[3] == signature and fields[1] * ns_per_s + fields[2] == entry.next_stamp
+                    and (sequence == entry.sequence + 1 or entry.sequence < 0)):
+                values = fields[4:]
+                entry.next_stamp += exchange_ns
+                entry.sequence = sequence
+                if isfinite(sum(values)):
+                    return decode(values)
+                return received(entry, j, values)  # refuses it, naming the value
+        return received(entry, j, accept(entry, taken_as(data, info)))
 
     return receive

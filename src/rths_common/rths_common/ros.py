@@ -151,7 +151,7 @@ def take(subscription: Any, cls: Any) -> Any:  # noqa: ANN401 - a generated mess
 class RawInput:
     """A subscription of serialised stamped messages, taken one at a time through its own wait set."""
 
-    __slots__ = ('topic', 'subscription', '_handle', '_cls', '_reader', '_wait_set')
+    __slots__ = ('topic', 'subscription', 'take_serialized', 'msg_class', '_handle', '_cls', '_reader', '_wait_set')
 
     def __init__(self, node: Node, topic: Topic) -> None:
         self.topic = topic
@@ -160,6 +160,9 @@ class RawInput:
                                                      callback_group=_TakenByTheLoop())
         self._handle = self.subscription.handle
         self._reader = cdr.StampedReader(cdr.DOUBLES[topic.msgtype])  # inputs are Header + doubles, never Clock
+        self.take_serialized = self._handle.take_message
+        """``take_serialized(msg_class, True)``: (CDR bytes, message info) of the next message, or None (bound once)."""
+        self.msg_class = self._cls
         self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
 
     def writers(self) -> int:
@@ -179,10 +182,12 @@ class RawInput:
         the messages of the writer that sent it: a sample of another writer does not continue it.
         """
         taken = self._handle.take_message(self._cls, True)
-        if taken is None:
-            return None
-        stamp, values = self._reader.decode(taken[0])
-        return stamp, values, taken[1]['publication_sequence_number']
+        return None if taken is None else self.decode(taken[0], taken[1])
+
+    def decode(self, data: bytes, info: dict[str, Any]) -> tuple[int, tuple[float, ...], int]:
+        """`take`'s (stamp, doubles, publication sequence number) of a message taken with `take_serialized`."""
+        stamp, values = self._reader.decode(data)
+        return stamp, values, info['publication_sequence_number']
 
     def wait(self, timeout_ns: int) -> None:
         """Sleep until a message may have arrived, or ``timeout_ns`` passed."""
