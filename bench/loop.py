@@ -18,7 +18,8 @@
 
 Targets: real-time factor >= 0.25, a step costing at most 2 raw hops (3 plain rclpy hops); goal:
 real time. With ``--baseline DIR`` (another checkout, e.g. ``git worktree add /tmp/before REV``)
-that checkout's recorded loop is measured right after this one's, in the same run.
+that checkout's recorded loop is measured right after this one's in the same run (right before it in every
+second run), and the CPU per step of each process of both (/proc/PID/stat, bench/node_cpu.py).
 The step is set against both hops: the raw-CDR wait-set hop (the loop's own path: the stricter
 measure) and the plain rclpy hop; the real-time factor is printed for the loop and for the whole
 run (start-up, writing the bag from the recorder's journal and teardown included).
@@ -40,6 +41,8 @@ import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
+
+from node_cpu import ProcessCpu  # bench/node_cpu.py, beside this script
 
 ROOT = Path(__file__).resolve().parents[1]
 PAIR_DOMAIN = 231
@@ -94,82 +97,6 @@ class CpuSampler:
             return min(self.samples, key=lambda sample: abs(sample[0] - when))[1]
 
         return at(end) - at(start)
-
-
-PROCESSES = ('num_node', 'transfer_node', 'exp_node', 'npc_node', 'recorder')
-"""The processes of a run, as their command lines name them (the module of each node, the recorder's)."""
-
-
-class ProcessCpu:
-    """CPU time of each process of a run (/proc/PID/stat: user + system, every thread), sampled in a thread.
-
-    Unlike /proc/stat's busy time it counts only the run's processes, so it holds on a machine
-    other work shares.
-    """
-
-    def __init__(self, root_pid: int) -> None:
-        self.root_pid = root_pid
-        self.samples: list[tuple[float, dict[str, float]]] = []
-        self._stop = threading.Event()
-        self._tick = os.sysconf('SC_CLK_TCK')
-        self._names: dict[int, str] = {}
-
-    def _descendants(self) -> list[int]:
-        children: dict[int, list[int]] = {}
-        for entry in os.scandir('/proc'):
-            if entry.name.isdigit():
-                with contextlib.suppress(OSError, IndexError, ValueError):
-                    stat = Path(entry.path, 'stat').read_text().rsplit(')', 1)[1].split()
-                    children.setdefault(int(stat[1]), []).append(int(entry.name))
-        found, todo = [], [self.root_pid]
-        while todo:
-            pid = todo.pop()
-            found.append(pid)
-            todo.extend(children.get(pid, []))
-        return found
-
-    def _name(self, pid: int) -> str | None:
-        if pid not in self._names:
-            with contextlib.suppress(OSError):
-                line = Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
-                self._names[pid] = next((name for name in PROCESSES if name in line), '')
-        return self._names.get(pid) or None
-
-    def _run(self) -> None:
-        pids: list[int] = []
-        last_scan = 0.0
-        while not self._stop.is_set():
-            now = time.time()
-            if now - last_scan > 0.5:  # the processes start and end now and then: look for them twice a second
-                pids, last_scan = self._descendants(), now
-            cpu: dict[str, float] = {}
-            for pid in pids:
-                name = self._name(pid)
-                if name is None:
-                    continue
-                with contextlib.suppress(OSError, IndexError, ValueError):
-                    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-                    cpu[name] = (int(fields[11]) + int(fields[12])) / self._tick  # utime, stime
-            self.samples.append((now, cpu))
-            self._stop.wait(CPU_SAMPLE_S)
-
-    def start(self) -> None:
-        """Sample until `stop`."""
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def stop(self) -> None:
-        """The last sample taken."""
-        self._stop.set()
-        self._thread.join()
-
-    def between(self, start: float, end: float) -> dict[str, float]:
-        """CPU seconds of each process from ``start`` to ``end`` (seconds since the epoch), to the nearest samples."""
-        def at(when: float) -> dict[str, float]:
-            return min(self.samples, key=lambda sample: abs(sample[0] - when))[1]
-
-        first, last = at(start), at(end)
-        return {name: last[name] - first.get(name, 0.0) for name in PROCESSES if name in last}
 
 
 def peer(role: str, round_trips: int, plain: bool) -> None:
@@ -334,10 +261,12 @@ def unrecorded_loop(scenario: str) -> tuple[float, float]:
     return float(status['loop_s']), float(status['loop_ended_at'])
 
 
-def measure(round_trips: int, scenario: str, baseline: Path | None = None) -> dict[str, float]:
+def measure(round_trips: int, scenario: str, baseline: Path | None = None,
+            baseline_first: bool = False) -> dict[str, float]:
     """One run of every figure, in this order: the hops, the recorded loop, the loop without a recorder.
 
-    With a ``baseline`` checkout, its recorded loop too, right after this checkout's.
+    With a ``baseline`` checkout, its recorded loop too, right after this checkout's (``baseline_first``: right
+    before it: alternated over the runs, so that neither checkout always has the machine as the other left it).
     """
     hops = raw_hop(round_trips)
     cpus = sorted(os.sched_getaffinity(0))
@@ -346,6 +275,7 @@ def measure(round_trips: int, scenario: str, baseline: Path | None = None) -> di
                'hop_p90_us': sorted(hops)[int(0.9 * len(hops))], 'round_trips': len(hops)}
     figures |= {f'hop {name}': statistics.median(raw_hop(round_trips, pair)) for name, pair in placed.items()}
     figures['plain_hop_us'] = statistics.median(raw_hop(round_trips, plain=True))
+    before = loop(scenario, baseline) if baseline is not None and baseline_first else None
     with CpuSampler(cpus).running() as sampler:
         recorded = loop(scenario)
         unrecorded_s, unrecorded_end = unrecorded_loop(scenario)
@@ -360,7 +290,8 @@ def measure(round_trips: int, scenario: str, baseline: Path | None = None) -> di
     figures['rtf_loop'] = recorded['simulated_s'] / recorded['loop_s']
     figures['rtf_run'] = recorded['simulated_s'] / recorded['run_s']
     if baseline is not None:
-        before = loop(scenario, baseline)
+        before = before or loop(scenario, baseline)
+        figures['baseline_first'] = float(baseline_first)
         figures['baseline_step_us'] = before['loop_s'] / before['steps'] * 1e6
         figures |= {f'baseline {key}': value for key, value in before.items() if key.startswith('cpu ')}
     return figures
@@ -396,7 +327,8 @@ def report(f: dict[str, float], scenario: str) -> None:
           + process_cpu(f, 'cpu '))
     if 'baseline_step_us' in f:
         before = f['baseline_step_us']
-        print(f'the baseline checkout\'s loop with recording, right after: {before:.1f} us per step = '
+        when = 'right before' if f.get('baseline_first') else 'right after'
+        print(f'the baseline checkout\'s loop with recording, {when}: {before:.1f} us per step = '
               f'{before / hop:.2f} raw hops; this one / baseline = {step / before:.3f}')
         print('  its CPU per step of each process: ' + process_cpu(f, 'baseline cpu '))
     print(f'real-time factor: loop {f["rtf_loop"]:.3f} (target >= 0.25: {verdict(f["rtf_loop"] >= 0.25)}), whole '
@@ -431,7 +363,7 @@ def summarise(runs: list[dict[str, float]]) -> None:
           f'{median("cpu_step_us"):.1f} us, without a recorder {median("unrecorded_cpu_step_us"):.1f} us')
     if all('baseline_step_us' in run for run in runs):
         ratios = [run['step_us'] / run['baseline_step_us'] for run in runs]
-        print(f'this one / baseline (recorded loop, right after each other): median {statistics.median(ratios):.3f} '
+        print(f'this one / baseline (recorded loop, one right after the other): median {statistics.median(ratios):.3f} '
               f'(runs: {", ".join(f"{r:.3f}" for r in ratios)}); baseline step median '
               f'{median("baseline_step_us"):.1f} us = {median("baseline_step_us") / median("hop_us"):.2f} raw hops')
         for prefix, label in (('cpu ', 'this one'), ('baseline cpu ', 'baseline')):
@@ -460,7 +392,8 @@ def main() -> None:
     for i in range(args.runs):
         if args.runs > 1:
             print(f'run {i + 1} of {args.runs}', flush=True)
-        runs.append(measure(args.round_trips, args.scenario, args.baseline.resolve() if args.baseline else None))
+        runs.append(measure(args.round_trips, args.scenario, args.baseline.resolve() if args.baseline else None,
+                            baseline_first=bool(i % 2)))
         report(runs[-1], args.scenario)
     if len(runs) > 1:
         summarise(runs)
