@@ -13,7 +13,8 @@ from rclpy.serialization import serialize_message
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 
-from rths_common import cdr
+from rths_common import cdr, lockstep_wire
+from rths_common.journal import RECORD, JournalWriter
 from rths_common.planar import (
     pose_from_fields,
     pose_to_fields,
@@ -22,6 +23,7 @@ from rths_common.planar import (
     wrench_to_fields,
 )
 from rths_common.rates import BackwardDifference, wrap_angle
+from rths_common.topics import CLOCK_TOPIC, CONTACT_HEEL, IP_COMMAND, NPC_RATIO, WRENCH_MEASURED
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -138,11 +140,7 @@ def test_a_node_input_reader_decodes_every_layout_like_decode_stamped():
 
 @pytest.mark.parametrize('frame_id', ['world', 'w', 'a_longer_frame'])
 def test_a_node_output_encoder_and_its_journal_record_are_encode_and_add_bytes(frame_id, tmp_path):
-    """The loop's bound encoders (`rths_common.lockstep_wire`) give exactly the bytes of encode and JournalWriter.add."""
-    from rths_common import lockstep_wire  # noqa: PLC0415 - loads rclpy, as the codec tests above do
-    from rths_common.journal import RECORD, JournalWriter  # noqa: PLC0415
-    from rths_common.topics import CLOCK_TOPIC, CONTACT_HEEL, IP_COMMAND, NPC_RATIO, WRENCH_MEASURED  # noqa: PLC0415
-
+    """The loop's bound encoders (`rths_common.lockstep_wire`) give exactly encode's and JournalWriter.add's bytes."""
     rng = random.Random(7)
     topics = (IP_COMMAND, WRENCH_MEASURED, CONTACT_HEEL, NPC_RATIO, CLOCK_TOPIC)
     with JournalWriter(tmp_path / 'a.journal', [t.name for t in topics]) as journal:

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from rclpy.logging import get_logger
 
-from rths_common import activity, realtime
+from rths_common import activity, lockstep_wire, realtime
 from rths_common.errors import DivergedError, LockstepError, SafetyStopError, WriteError
 from rths_common.lockstep_io import LockstepIO
 from rths_common.operator import operator_services
@@ -146,8 +146,8 @@ class LockstepNode(LockstepIO):
         # the exchange positionally (`BlockModel.give`/`step`, as the engine runs it), each input and output
         # through its own closure (`rths_common.lockstep_wire`): the per-sample path of the node
         give, step = model.give, model.step
-        needs = [self.receiver(t) for t in block.needs]
-        then = [(t.name, self.receiver(t)) for t in block.then]
+        needs = [lockstep_wire.receiver(self, t) for t in block.needs]
+        then = [(t.name, lockstep_wire.receiver(self, t)) for t in block.then]
         needed = {t.name: i for i, t in enumerate(block.needs)}
         given_to = [(t.name, self.sender(t)) for t in block.gives]
         send_of = dict(given_to)

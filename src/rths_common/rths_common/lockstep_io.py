@@ -328,10 +328,6 @@ class LockstepIO(NodeSession):
             return lambda j, values: self.publish(topic.name, j, values)
         return lockstep_wire.sender(self, topic)
 
-    def receiver(self, topic: Topic) -> lockstep_wire.Receiver:
-        """`receive` of one input, bound once for the loop (`rths_common.lockstep_wire.receiver`)."""
-        return lockstep_wire.receiver(self, topic)
-
     def _wait_for(self, entry: _Input, j: int) -> tuple[float, ...]:
         """Wait for the input's sample of exchange j; past the timeout a `LockstepError` naming it."""
         timeout = self.startup_timeout_ns if j < self.startup_exchanges else self.timeout_ns
