@@ -18,7 +18,8 @@
 
 Targets: real-time factor >= 0.25, a step costing at most 2 raw hops (3 plain rclpy hops); goal:
 real time. With ``--baseline DIR`` (another checkout, e.g. ``git worktree add /tmp/before REV``)
-that checkout's recorded loop is measured right after this one's, in the same run.
+that checkout's recorded loop is measured right after this one's in the same run (right before it in every
+second run), and the CPU per step of each process of both (/proc/PID/stat, bench/node_cpu.py).
 The step is set against both hops: the raw-CDR wait-set hop (the loop's own path: the stricter
 measure) and the plain rclpy hop; the real-time factor is printed for the loop and for the whole
 run (start-up, writing the bag from the recorder's journal and teardown included).
@@ -40,6 +41,8 @@ import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
+
+from node_cpu import ProcessCpu  # bench/node_cpu.py, beside this script
 
 ROOT = Path(__file__).resolve().parents[1]
 PAIR_DOMAIN = 231
@@ -203,15 +206,26 @@ def loop(scenario: str, root: Path = ROOT) -> dict[str, float]:
         env['PYTHONPATH'] = os.pathsep.join(str(root / 'src' / p) for p in PACKAGES)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / scenario
-        subprocess.run([sys.executable, '-m', 'rths_bringup', 'run', '-s', scenario, '-o', str(out), '--domain-id',
-                        str(LOOP_DOMAIN)], cwd=root, env=env, check=True, capture_output=True, timeout=1800)
+        run = subprocess.Popen([sys.executable, '-m', 'rths_bringup', 'run', '-s', scenario, '-o', str(out),
+                                '--domain-id', str(LOOP_DOMAIN)], cwd=root, env=env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True)
+        processes = ProcessCpu(run.pid)
+        processes.start()
+        try:
+            _, stderr = run.communicate(timeout=1800)
+        finally:
+            processes.stop()
+        if run.returncode:
+            raise RuntimeError(f'rths run -s {scenario} failed ({run.returncode}): {stderr[-2000:]}')
         summary = json.loads((out / 'summary.json').read_text())
     assert summary['finished'], summary['reason']
     steps = summary['samples'] - 1
     first, last = summary['extra']['loop_window_epoch_s']
+    per_process = processes.between(first, last)
     return {'steps': steps, 'loop_s': summary['extra']['loop_wall_time_s'], 'run_s': summary['wall_time_s'],
             'simulated_s': steps * 1e-4, 'cpu_s': sum(v for v in summary['extra']['cpu_s'].values() if v),
             'loop_from': first, 'loop_to': last,
+            **{f'cpu {name}': cpu / steps * 1e6 for name, cpu in per_process.items()},
             **{f'timeline {phase}': at for phase, at in summary['extra']['timeline_s'].items()}}
 
 
@@ -247,10 +261,12 @@ def unrecorded_loop(scenario: str) -> tuple[float, float]:
     return float(status['loop_s']), float(status['loop_ended_at'])
 
 
-def measure(round_trips: int, scenario: str, baseline: Path | None = None) -> dict[str, float]:
+def measure(round_trips: int, scenario: str, baseline: Path | None = None,
+            baseline_first: bool = False) -> dict[str, float]:
     """One run of every figure, in this order: the hops, the recorded loop, the loop without a recorder.
 
-    With a ``baseline`` checkout, its recorded loop too, right after this checkout's.
+    With a ``baseline`` checkout, its recorded loop too, right after this checkout's (``baseline_first``: right
+    before it: alternated over the runs, so that neither checkout always has the machine as the other left it).
     """
     hops = raw_hop(round_trips)
     cpus = sorted(os.sched_getaffinity(0))
@@ -259,6 +275,7 @@ def measure(round_trips: int, scenario: str, baseline: Path | None = None) -> di
                'hop_p90_us': sorted(hops)[int(0.9 * len(hops))], 'round_trips': len(hops)}
     figures |= {f'hop {name}': statistics.median(raw_hop(round_trips, pair)) for name, pair in placed.items()}
     figures['plain_hop_us'] = statistics.median(raw_hop(round_trips, plain=True))
+    before = loop(scenario, baseline) if baseline is not None and baseline_first else None
     with CpuSampler(cpus).running() as sampler:
         recorded = loop(scenario)
         unrecorded_s, unrecorded_end = unrecorded_loop(scenario)
@@ -273,8 +290,10 @@ def measure(round_trips: int, scenario: str, baseline: Path | None = None) -> di
     figures['rtf_loop'] = recorded['simulated_s'] / recorded['loop_s']
     figures['rtf_run'] = recorded['simulated_s'] / recorded['run_s']
     if baseline is not None:
-        before = loop(scenario, baseline)
+        before = before or loop(scenario, baseline)
+        figures['baseline_first'] = float(baseline_first)
         figures['baseline_step_us'] = before['loop_s'] / before['steps'] * 1e6
+        figures |= {f'baseline {key}': value for key, value in before.items() if key.startswith('cpu ')}
     return figures
 
 
@@ -304,13 +323,23 @@ def report(f: dict[str, float], scenario: str) -> None:
     print(f'step / raw hop = {step / hop:.2f} hops (target <= 2: {verdict(step <= 2 * hop)})'
           + ''.join(f'; {step / median:.2f} hops of the hop on {name}' for name, median in pinned.items()))
     print(f'step / plain rclpy hop = {step / plain:.2f} hops (target <= 3: {verdict(step <= 3 * plain)})')
+    print('CPU per step of each process over the recorded loop (/proc/PID/stat): '
+          + process_cpu(f, 'cpu '))
     if 'baseline_step_us' in f:
         before = f['baseline_step_us']
-        print(f'the baseline checkout\'s loop with recording, right after: {before:.1f} us per step = '
+        when = 'right before' if f.get('baseline_first') else 'right after'
+        print(f'the baseline checkout\'s loop with recording, {when}: {before:.1f} us per step = '
               f'{before / hop:.2f} raw hops; this one / baseline = {step / before:.3f}')
+        print('  its CPU per step of each process: ' + process_cpu(f, 'baseline cpu '))
     print(f'real-time factor: loop {f["rtf_loop"]:.3f} (target >= 0.25: {verdict(f["rtf_loop"] >= 0.25)}), whole '
           f'run {f["rtf_run"]:.3f} with start-up, writing the bag and teardown ({verdict(f["rtf_run"] >= 0.25)}); '
           f'goal 1.0')
+
+
+def process_cpu(f: dict[str, float], prefix: str) -> str:
+    """'num_node 40.1 us, ..., all five 190.2 us' of the figures whose keys start with ``prefix``."""
+    cpu = {key.removeprefix(prefix): value for key, value in f.items() if key.startswith(prefix)}
+    return ', '.join(f'{name} {value:.1f} us' for name, value in cpu.items()) + f'; all {sum(cpu.values()):.1f} us'
 
 
 def summarise(runs: list[dict[str, float]]) -> None:
@@ -332,6 +361,14 @@ def summarise(runs: list[dict[str, float]]) -> None:
     print(f'CPU bound on the step with recording: median {statistics.median(bounds):.2f} raw hops '
           f'(above 2 in {sum(b > 2 for b in bounds)} of {len(bounds)} runs), CPU per step median '
           f'{median("cpu_step_us"):.1f} us, without a recorder {median("unrecorded_cpu_step_us"):.1f} us')
+    if all('baseline_step_us' in run for run in runs):
+        ratios = [run['step_us'] / run['baseline_step_us'] for run in runs]
+        print(f'this one / baseline (recorded loop, one right after the other): median {statistics.median(ratios):.3f} '
+              f'(runs: {", ".join(f"{r:.3f}" for r in ratios)}); baseline step median '
+              f'{median("baseline_step_us"):.1f} us = {median("baseline_step_us") / median("hop_us"):.2f} raw hops')
+        for prefix, label in (('cpu ', 'this one'), ('baseline cpu ', 'baseline')):
+            keys = [key for key in runs[0] if key.startswith(prefix)]
+            print(f'CPU per step, {label} (medians): ' + process_cpu({key: median(key) for key in keys}, prefix))
     print(f'real-time factor: loop median {median("rtf_loop"):.3f} ({met([r["rtf_loop"] >= 0.25 for r in runs])}), '
           f'whole run median {median("rtf_run"):.3f} ({met([r["rtf_run"] >= 0.25 for r in runs])})')
 
@@ -355,7 +392,8 @@ def main() -> None:
     for i in range(args.runs):
         if args.runs > 1:
             print(f'run {i + 1} of {args.runs}', flush=True)
-        runs.append(measure(args.round_trips, args.scenario, args.baseline.resolve() if args.baseline else None))
+        runs.append(measure(args.round_trips, args.scenario, args.baseline.resolve() if args.baseline else None,
+                            baseline_first=bool(i % 2)))
         report(runs[-1], args.scenario)
     if len(runs) > 1:
         summarise(runs)
