@@ -17,8 +17,14 @@ raw one-way hop of bench/loop.py, measured in the same run). The rig's loop does
 exchange (its twin integrates the platform and the specimen, the driver IK and FK) and one hop
 less per exchange (no transfer → exp hop).
 
+With --baseline PATH (a checkout without a venv: `git worktree add --detach PATH REV`) it runs, in
+turn, whole runs as a user types them, `rths run -s SCENARIO --rig stewart` and `rths run -s
+SCENARIO` (sim backend, the whole t_stop), of the baseline and of this checkout, --runs rounds,
+and prints each one's wall time, its loop's and the nodes' CPU, and the platform's run against
+the Cartesian twin's (the issue's ratio), for both checkouts in the same minutes.
+
     .venv/bin/python bench/driver.py [--exchanges 4000] [--repeat 5] [--scenario npc] [--no-loop]
-                                     [--loop-seconds 1.0] [--round-trips 2000]
+                                     [--loop-seconds 1.0] [--round-trips 2000] [--baseline PATH [--runs 1]]
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -33,6 +40,8 @@ import tempfile
 import time
 from pathlib import Path
 from typing import cast
+
+from baseline import PACKAGES
 
 from rths_common import config
 from rths_common.params import Parameters
@@ -125,6 +134,48 @@ def loops(scenario: str, seconds: float, round_trips: int) -> None:
     print(f'the driver\'s loop costs {three / four:.2f} of the four-node loop per exchange')
 
 
+def whole_run(root: Path, scenario: str, rig: bool) -> dict[str, float]:
+    """One `rths run` of the checkout ``root`` (its src/ first on the path of every process): times and CPU (s)."""
+    env = {**os.environ, 'PYTHONPATH': os.pathsep.join(str(root / 'src' / p) for p in PACKAGES)}
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / 'run'
+        start = time.perf_counter()
+        subprocess.run([sys.executable, '-m', 'rths_bringup', 'run', '-s', scenario, '-o', str(out),
+                        *(['--rig', 'stewart'] if rig else [])], cwd=root, env=env, check=True, capture_output=True,
+                       timeout=3600)
+        wall = time.perf_counter() - start
+        summary = json.loads((out / 'summary.json').read_text())
+    assert summary['finished'], summary['reason']
+    cpu = summary['extra']['cpu_s']
+    rig_cpu = cpu['stewart_driver'] if rig else cpu['transfer_node'] + cpu['exp_node']
+    return {'wall': wall, 'loop': float(summary['extra']['loop_wall_time_s']), 'cpu': sum(cpu.values()),
+            'rig_cpu': rig_cpu}
+
+
+def whole_runs(baseline: Path, scenario: str, rounds: int) -> None:
+    """The platform's and the Cartesian run of the baseline and this checkout, alternately; medians and ratios."""
+    runs: dict[tuple[str, bool], list[dict[str, float]]] = {}
+    for _ in range(rounds):
+        for label, root in (('baseline', baseline), ('this', ROOT)):
+            for rig in (True, False):
+                runs.setdefault((label, rig), []).append(whole_run(root, scenario, rig))
+    print(f'whole runs of {scenario} (sim backend), median of {rounds}; s:')
+    print(f'{"checkout":<10}{"run":<12}{"wall":>8}{"loop":>8}{"CPU":>8}{"rig CPU":>9}')
+    medians: dict[tuple[str, bool], dict[str, float]] = {}
+    for (label, rig), values in runs.items():
+        medians[label, rig] = m = {key: statistics.median(v[key] for v in values) for key in values[0]}
+        print(f'{label:<10}{"platform" if rig else "Cartesian":<12}{m["wall"]:8.1f}{m["loop"]:8.1f}{m["cpu"]:8.1f}'
+              f'{m["rig_cpu"]:9.1f}')
+    print('  (rig CPU: stewart_driver; for the Cartesian run transfer_node + exp_node, the two it stands for)')
+    for label in ('baseline', 'this'):
+        platform, cartesian = medians[label, True], medians[label, False]
+        print(f'{label}: the platform\'s run {platform["wall"] / cartesian["wall"]:.2f}x the Cartesian run\'s wall '
+              f'time (loop {platform["loop"] / cartesian["loop"]:.2f}x)')
+    this, base = medians['this', True], medians['baseline', True]
+    print(f'this against the baseline, the platform\'s run: wall {this["wall"] / base["wall"]:.2f}x, '
+          f'stewart_driver CPU {this["rig_cpu"] / base["rig_cpu"]:.2f}x')
+
+
 def main() -> None:
     """Record, time, print."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
@@ -134,7 +185,12 @@ def main() -> None:
     parser.add_argument('--no-loop', action='store_true', help='only the driver\'s computation')
     parser.add_argument('--loop-seconds', type=float, default=1.0, help='simulated seconds of each loop')
     parser.add_argument('--round-trips', type=int, default=2000, help='of the raw hop\'s ping-pong')
+    parser.add_argument('--baseline', type=Path, help='another checkout: whole runs of both, alternately')
+    parser.add_argument('--runs', type=int, default=1, help='rounds of the whole runs (with --baseline)')
     args = parser.parse_args()
+    if args.baseline is not None:
+        whole_runs(args.baseline.resolve(), args.scenario, args.runs)
+        return
     params, measurements, commands, twin_us = record(args.scenario, args.exchanges)
     best: dict[str, list[float]] | None = None
     for _ in range(args.repeat):
