@@ -148,8 +148,9 @@ def whole_run(root: Path, scenario: str, rig: bool) -> dict[str, float]:
     assert summary['finished'], summary['reason']
     cpu = summary['extra']['cpu_s']
     rig_cpu = cpu['stewart_driver'] if rig else cpu['transfer_node'] + cpu['exp_node']
-    return {'wall': wall, 'loop': float(summary['extra']['loop_wall_time_s']), 'cpu': sum(cpu.values()),
-            'rig_cpu': rig_cpu}
+    timeline = summary['extra']['timeline_s']
+    return {'wall': wall, 'loop': float(summary['extra']['loop_wall_time_s']),
+            'bag': timeline['bag_written'] - timeline['run_ended'], 'cpu': sum(cpu.values()), 'rig_cpu': rig_cpu}
 
 
 def whole_runs(baseline: Path, scenario: str, rounds: int) -> None:
@@ -160,13 +161,14 @@ def whole_runs(baseline: Path, scenario: str, rounds: int) -> None:
             for rig in (True, False):
                 runs.setdefault((label, rig), []).append(whole_run(root, scenario, rig))
     print(f'whole runs of {scenario} (sim backend), median of {rounds}; s:')
-    print(f'{"checkout":<10}{"run":<12}{"wall":>8}{"loop":>8}{"CPU":>8}{"rig CPU":>9}')
+    print(f'{"checkout":<10}{"run":<12}{"wall":>8}{"loop":>8}{"bag":>8}{"CPU":>8}{"rig CPU":>9}')
     medians: dict[tuple[str, bool], dict[str, float]] = {}
     for (label, rig), values in runs.items():
         medians[label, rig] = m = {key: statistics.median(v[key] for v in values) for key in values[0]}
-        print(f'{label:<10}{"platform" if rig else "Cartesian":<12}{m["wall"]:8.1f}{m["loop"]:8.1f}{m["cpu"]:8.1f}'
-              f'{m["rig_cpu"]:9.1f}')
-    print('  (rig CPU: stewart_driver; for the Cartesian run transfer_node + exp_node, the two it stands for)')
+        print(f'{label:<10}{"platform" if rig else "Cartesian":<12}{m["wall"]:8.1f}{m["loop"]:8.1f}{m["bag"]:8.1f}'
+              f'{m["cpu"]:8.1f}{m["rig_cpu"]:9.1f}')
+    print('  (loop: first sample to last; bag: written after the nodes ended; CPU: the nodes\' and the recorder\'s;')
+    print('   rig CPU: stewart_driver, for the Cartesian run transfer_node + exp_node, the two it stands for)')
     for label in ('baseline', 'this'):
         platform, cartesian = medians[label, True], medians[label, False]
         print(f'{label}: the platform\'s run {platform["wall"] / cartesian["wall"]:.2f}x the Cartesian run\'s wall '
