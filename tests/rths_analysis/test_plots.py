@@ -81,6 +81,22 @@ def test_png(study, tmp_path):
     assert len(told) == len(FIGURES) and all(str(p) in m for p, m in zip(paths, told, strict=True))
 
 
+def test_the_figures_drawn_in_groups_are_the_figures_drawn_at_once(study, tmp_path):
+    """`rths paper` draws its figures in two processes (rths_bringup.paper_aside.FIGURE_GROUPS): the same files."""
+    from rths_bringup.paper_aside import FIGURE_GROUPS
+
+    runs, reference = list(study.values()), study['reference']
+    whole = plot_runs(runs, tmp_path / 'whole', 'png', reference=reference)
+    grouped = [plot_runs(runs, tmp_path / 'grouped', 'png', reference=reference, stems=g) for g in FIGURE_GROUPS]
+    assert sorted(stem for group in FIGURE_GROUPS for stem in group) == sorted(FIGURES)  # each once
+    for stems, paths in zip(FIGURE_GROUPS, grouped, strict=True):
+        assert paths == [tmp_path / 'grouped' / f'{stem}.png' for stem in FIGURES if stem in stems]  # FIGURES order
+    for path in whole:
+        assert (tmp_path / 'grouped' / path.name).read_bytes() == path.read_bytes(), path.name
+    with pytest.raises(ValueError, match='fig5_7'):
+        plot_runs(runs, tmp_path, 'png', stems=['fig5_7'])
+
+
 def test_svg(study, tmp_path):
     paths = plot_runs(list(study.values()), tmp_path, 'svg', reference=study['reference'])
     check_files(paths, tmp_path, 'svg')

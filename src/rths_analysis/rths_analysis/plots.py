@@ -210,7 +210,7 @@ _DRAW: dict[str, tuple[Callable[[Figure, Painter], None], tuple[float, float]]] 
 def plot_runs(runs: Sequence[RunData], out: Path, fmt: Literal['png', 'svg'] = 'png', *,
               reference: RunData | None = None, references: dict[str, RunData] | None = None,
               progress: Callable[[str], None] | None = None,
-              notes: Mapping[tuple[str, str], str] | None = None) -> list[Path]:
+              notes: Mapping[tuple[str, str], str] | None = None, stems: Sequence[str] | None = None) -> list[Path]:
     """Write every figure of FIGURES for ``runs`` into ``out`` (created if missing), in that order; their paths.
 
     ``reference`` is the run the reference error e_ref is taken against (docs/MODEL.md §10);
@@ -218,6 +218,7 @@ def plot_runs(runs: Sequence[RunData], out: Path, fmt: Literal['png', 'svg'] = '
     ``references`` maps a run's name to its own reference for the deviation figure (by default
     ``reference`` for every other run). ``progress`` is told each file as it is written. ``notes``
     are, by (run, reference) name, the words each figure comparing them carries (another plant).
+    ``stems``: only these figures (still in FIGURES order; each the same whichever others are drawn).
     """
     if fmt not in ('png', 'svg'):
         raise ValueError(f"format {fmt!r}: 'png' or 'svg'")
@@ -231,7 +232,12 @@ def plot_runs(runs: Sequence[RunData], out: Path, fmt: Literal['png', 'svg'] = '
         references = {run.name: reference for run in runs if reference is not None and run.name != reference.name}
     painter = Painter(runs, reference, references, notes)
     paths = []
+    unknown = sorted(set(stems or ()) - set(FIGURES))
+    if unknown:
+        raise ValueError(f'figure(s) {", ".join(unknown)}: not one of {", ".join(FIGURES)}')
     for index, (stem, title) in enumerate(FIGURES.items(), start=1):
+        if stems is not None and stem not in stems:
+            continue
         draw, size = _DRAW[stem]
         path = out / f'{stem}.{fmt}'
         if stem == 'fig5_5_beam' and not any(run.params is not None for run in runs):

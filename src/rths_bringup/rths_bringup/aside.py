@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import multiprocessing
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 from rths_bringup.cli_runs import report_run, simulate_in_parallel
@@ -25,8 +26,11 @@ class RunsAside:
     """`simulate_in_parallel` of ``runs`` in a thread of this process, started at once; `results` waits for it."""
 
     def __init__(self, runs: dict[str, tuple[Parameters, list[Path], str, list[str], Path]], storage: str,
-                 fast: bool = True, niceness: int = NICENESS) -> None:
+                 fast: bool = True, niceness: int = NICENESS,
+                 ended: Callable[[str, Summary], None] | None = None) -> None:
+        """``ended`` is told each run's label and summary as it ends (in this thread, not the caller's)."""
         self._runs = runs
+        self._ended = ended
         self._stop = multiprocessing.get_context('spawn').Event()
         self._done: dict[str, Summary] = {}
         self._error: BaseException | None = None
@@ -36,7 +40,8 @@ class RunsAside:
 
     def _work(self, storage: str, fast: bool, niceness: int) -> None:
         try:
-            self._done = simulate_in_parallel(self._runs, storage, fast, self._stop, niceness, silent=True)
+            self._done = simulate_in_parallel(self._runs, storage, fast, self._stop, niceness, silent=True,
+                                              ended=self._ended)
         except BaseException as err:  # noqa: BLE001 - handed to the caller by `results`
             self._error = err
 

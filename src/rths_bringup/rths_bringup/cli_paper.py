@@ -4,46 +4,37 @@ from __future__ import annotations
 
 import os
 import sys
-import time
-from collections.abc import Sequence
-from dataclasses import dataclass
+import threading
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
 import click
 
 from rths_analysis import platform_study
-from rths_analysis.analysis import analyze_against
 from rths_analysis.bag import COMPRESSIONS
-from rths_analysis.divergence import summary_end
-from rths_analysis.findings import decide
-from rths_analysis.report import REFERENCE_OF, write_report
-from rths_analysis.report_conditions import provenance, study_differences
-from rths_analysis.report_platform import PlatformSection
-from rths_analysis.report_tables import tally
-from rths_analysis.rundata import RunData
+from rths_analysis.report import REFERENCE_OF
 from rths_bringup.aside import RunsAside
 from rths_bringup.cli_options import (
     COMPRESSION_HELP,
     UsageFailure,
     choose_compression,
     exit_status,
-    load,
     other_plant_option,
     plant_note,
     resolve_parameters,
 )
-from rths_bringup.cli_runs import run_one, simulate_one
+from rths_bringup.cli_runs import run_graph, simulate_one
 from rths_bringup.errors import RunDirError
+from rths_bringup.paper_aside import CompensationAside, Helpers
+from rths_bringup.paper_report import STUDY_SCENARIOS, Paper, report
 from rths_bringup.progress import console
+from rths_bringup.run_bag import BagWrite
 from rths_bringup.runs import check_writable, foreign_entries
-from rths_common import config, jobs
-from rths_common.errors import JobFolderError, ParameterError
+from rths_bringup.summary import Summary
+from rths_common import jobs
+from rths_common.errors import JobFolderError
 from rths_common.params import Parameters
-
-STUDY_SCENARIOS = ('reference', 'no_npc', 'npc', 'high_damping', 'high_damping_reference')
-"""The study's runs (docs/MODEL.md §10), each with the reference it is compared against."""
-
 
 PAPER_ENTRIES = frozenset({'figures', 'report.md', 'report.html'})
 """What `rths paper` writes beside its run folders."""
@@ -136,19 +127,36 @@ def paper(out: Path, names: str, storage: str, compression: str | None, engine: 
     for name, note in plants.items():
         console.print(f'[yellow]warning[/]: {name}: {note} (--other-plant)', highlight=False)
     with job.stopping():
-        aside = _start_platform(job, on_platform, platform_resolved, platform_overrides, storage)
+        helpers = Helpers()  # each run read back as soon as its bag is written, beside the later runs
         try:
-            summaries = _run_study(job, resolved, own, engine, storage)
-        except BaseException:  # the study stopped: so do the platform's runs, their bags written
-            if aside is not None:
-                aside.cancel()
-            raise
-        platform_summaries = _finish_platform(job, aside)
-        section = _compensation(job, compensated) if compensated is not None else []
-        status = _report(Paper(out, chosen, resolved, summaries, engine, fmt, plants, section), on_platform,
-                         platform_summaries, platform_resolved)
+            status = _reproduce(job, helpers, Paper(out, chosen, resolved, {}, engine, fmt, plants, []), own,
+                                storage, compensated, on_platform, platform_resolved, platform_overrides)
+        finally:
+            helpers.close()
         job.finish()
     sys.exit(status)
+
+
+def _reproduce(job: jobs.Job, helpers: Helpers, paper: Paper, own: dict[str, tuple[str, ...]], storage: str,
+               compensated: Parameters | None, on_platform: Sequence[platform_study.PlatformRun],
+               platform_resolved: dict[str, tuple[Parameters, list[Path]]],
+               platform_overrides: dict[str, list[str]]) -> int:
+    """The runs, the platform's and the compensation section beside them, then the report; its exit status."""
+    aside = _start_platform(job, on_platform, platform_resolved, platform_overrides, storage, helpers)
+    compensation = (CompensationAside(compensated, job.folder) if compensated is not None else None)
+    if compensation is not None:
+        console.print('[bold]tracking compensation[/] (fast engine, 2 processes beside the runs, at a lower priority)')
+    try:
+        paper.summaries = _run_study(job, paper.resolved, own, paper.engine, storage, helpers)
+    except BaseException:  # the study stopped: so do the platform's runs (their bags written) and the section
+        if aside is not None:
+            aside.cancel()
+        if compensation is not None:
+            compensation.cancel()
+        raise
+    platform_summaries = _finish_platform(job, aside)
+    paper.compensation = _compensation(job, compensation) if compensation is not None else []
+    return report(paper, helpers, on_platform, platform_summaries, platform_resolved)
 
 
 def _plant_notes(resolved: dict[str, tuple[Parameters, list[Path]]],
@@ -180,16 +188,49 @@ def own_overrides(name: str, overrides: Sequence[str]) -> tuple[str, ...]:
 
 
 def _run_study(job: jobs.Job, resolved: dict[str, tuple[Parameters, list[Path]]], overrides: dict[str, tuple[str, ...]],
-               engine: str, storage: str) -> dict[str, dict[str, Any]]:
-    """The study's runs one after the other; an interrupted one ends the reproduction (no report)."""
-    one = simulate_one if engine == 'inprocess' else run_one
-    summaries: dict[str, dict[str, Any]] = {}
-    for name, (params, files) in resolved.items():
-        summary = one(params, files, name, list(overrides[name]), job.folder / name, storage, True)
-        summaries[name] = summary.__dict__
-        if summary.status == 'interrupted':
-            _stop(job, f'{summary.reason} in {name}', exit_status(summary))
-    return summaries
+               engine: str, storage: str, helpers: Helpers) -> dict[str, dict[str, Any]]:
+    """The study's runs one after the other, each read back beside the next; an interrupted one ends it all.
+
+    Over ROS 2, a run's bag is written by a helper while the next run starts (the runs are independent,
+    each on its own domain); every bag is written before this returns, whatever stopped the study.
+    """
+    done: dict[str, Summary] = {}
+    if engine == 'inprocess':
+        for name, (params, files) in resolved.items():
+            done[name] = simulate_one(params, files, name, list(overrides[name]), job.folder / name, storage, True)
+            _stop_if_interrupted(job, name, done[name])
+            helpers.read(name, job.folder / name)
+        return {name: summary.__dict__ for name, summary in done.items()}
+    finishing: list[threading.Thread] = []
+
+    def finish(name: str, end: Callable[[BagWrite | None], Summary]) -> None:
+        done[name] = end(helpers.write_bag)
+        if done[name].status != 'interrupted':
+            helpers.read(name, job.folder / name)
+
+    try:
+        for name, (params, files) in resolved.items():
+            stopped, end = run_graph(params, files, name, list(overrides[name]), job.folder / name, storage, True,
+                                     deferred=True)
+            if stopped:  # a Ctrl-C or SIGTERM: its bag now, then the study ends
+                finish(name, end)
+                break
+            finishing.append(threading.Thread(target=finish, args=(name, end), name=f'{name} bag', daemon=True))
+            finishing[-1].start()
+            if any(s.status == 'interrupted' for s in done.values()):
+                break
+    finally:
+        for thread in finishing:  # every bag written before anything ends
+            thread.join()
+    for name in resolved:
+        if name in done:
+            _stop_if_interrupted(job, name, done[name])
+    return {name: done[name].__dict__ for name in resolved}
+
+
+def _stop_if_interrupted(job: jobs.Job, name: str, summary: Summary) -> None:
+    if summary.status == 'interrupted':
+        _stop(job, f'{summary.reason} in {name}', exit_status(summary))
 
 
 def _stop(job: jobs.Job, reason: str, status: int) -> NoReturn:
@@ -201,10 +242,11 @@ def _stop(job: jobs.Job, reason: str, status: int) -> NoReturn:
 
 def _start_platform(job: jobs.Job, on_platform: Sequence[platform_study.PlatformRun],
                     resolved: dict[str, tuple[Parameters, list[Path]]], overrides: dict[str, list[str]],
-                    storage: str) -> RunsAside | None:
+                    storage: str, helpers: Helpers) -> RunsAside | None:
     """The runs on the platform, started beside the study's: in process (the rig's contract as declared), independent.
 
-    The supervised run (the scalar engine's) first, while the others go through the compiled engine.
+    The supervised run (the scalar engine's) first, while the others go through the compiled engine;
+    each unsupervised one read back (and its legs' speeds) by ``helpers`` as soon as it has ended.
     """
     if not on_platform:
         return None
@@ -212,8 +254,14 @@ def _start_platform(job: jobs.Job, on_platform: Sequence[platform_study.Platform
                   f'{min(len(on_platform), os.cpu_count() or 1)} at a time beside the study\'s runs, at a lower '
                   'priority; the compiled rig engine where it gives the whole run)')
     first = sorted(on_platform, key=lambda run: not run.supervised)
+    read = {run.label: run for run in on_platform if not run.supervised}
+
+    def ended(label: str, summary: Summary) -> None:
+        if label in read and summary.status != 'interrupted':
+            helpers.read(label, job.folder / read[label].folder, resolved[label][0])
+
     return RunsAside({run.label: (*resolved[run.label], run.scenario, overrides[run.label], job.folder / run.folder)
-                      for run in first}, storage)
+                      for run in first}, storage, ended=ended)
 
 
 def _finish_platform(job: jobs.Job, aside: RunsAside | None) -> dict[str, dict[str, Any]]:
@@ -231,156 +279,16 @@ def _finish_platform(job: jobs.Job, aside: RunsAside | None) -> dict[str, dict[s
     return {label: summary.__dict__ for label, summary in done.items()}
 
 
-def _compensation(job: jobs.Job, base: Parameters) -> list[str]:
-    """The tracking compensation section: the npc run's compensators over actuators, on 2 local processes."""
-    from rths_study.compensation import section  # noqa: PLC0415 - numba and matplotlib load slowly
-    from rths_study.errors import SweepIncompleteError  # noqa: PLC0415
-    from rths_study.sweep import Runner  # noqa: PLC0415
-
-    console.print('[bold]tracking compensation[/] (fast engine, 2 processes)')
-    def say(text: str) -> None:
-        console.print(f'  {text}', markup=False, highlight=False)
-
-    start = time.monotonic()
+def _compensation(job: jobs.Job, aside: CompensationAside) -> list[str]:
+    """The tracking compensation section's lines, once it has ended beside the runs (what it said, said now)."""
+    console.print('[bold]tracking compensation[/]')
     try:
-        with Runner(jobs=2) as runner:
-            lines = section(base, job.folder, runner, say=say)
-        say(f'tracking compensation: {time.monotonic() - start:.1f} s')
-        return lines
+        end, lines, _, interrupted = aside.result(lambda text: console.print(f'  {text}', markup=False,
+                                                                              highlight=False))
     except KeyboardInterrupt:
         _stop(job, 'stopped by SIGINT in the tracking compensation section', 130)
-    except SweepIncompleteError as err:
-        _stop(job, f'the tracking compensation section: {err}', 130 if err.interrupted else 1)
-
-
-@dataclass
-class Paper:
-    """A reproduction's runs as the analysis takes them."""
-
-    out: Path
-    chosen: list[str]
-    resolved: dict[str, tuple[Parameters, list[Path]]]
-    summaries: dict[str, dict[str, Any]]
-    engine: str
-    fmt: str
-    plants: dict[str, str]
-    """Per run compared anyway with a reference of another plant, the words saying so."""
-    compensation: list[str]
-    """The tracking compensation section's lines (empty with --no-compensation)."""
-
-
-def _report(paper: Paper, on_platform: Sequence[platform_study.PlatformRun],
-            platform_summaries: dict[str, dict[str, Any]],
-            platform_resolved: dict[str, tuple[Parameters, list[Path]]]) -> int:
-    """Analyse, decide, plot and write the report; the exit status (docs: 1 if a run or a finding fails)."""
-    out, chosen, summaries = paper.out, paper.chosen, paper.summaries
-    console.print('[bold]analysing[/]')
-    runs = {name: load(out / name, '/rths', None) for name in chosen}
-    results = [analyze_against(runs[name], runs.get(REFERENCE_OF.get(name, '')),
-                               [paper.plants[name]] if name in paper.plants else []) for name in chosen]
-    findings, why_not = None, None
-    missing = [n for n in STUDY_SCENARIOS if n not in runs]  # a run that ended early is a result: judged
-    if missing:
-        why_not = f'the run(s) {", ".join(missing)} were not run'
-    else:
-        findings = decide(runs)
-    console.print('[bold]plotting[/]')
-    from rths_analysis.plots import CAPTIONS, plot_runs  # noqa: PLC0415 - matplotlib loads slowly
-
-    shown = [runs[n] for n in chosen if n in ('reference', 'no_npc', 'npc', 'high_damping')] or list(runs.values())
-    own = {n: runs[REFERENCE_OF[n]] for n in chosen if REFERENCE_OF.get(n) in runs}
-    notes = {(name, REFERENCE_OF[name]): note for name, note in paper.plants.items() if name in REFERENCE_OF}
-    figures = plot_runs(shown, out / 'figures', paper.fmt, reference=runs.get('reference'),  # type: ignore[arg-type]
-                        references=own, notes=notes,
-                        progress=lambda figure: console.print(f'  {figure}', markup=False, highlight=False))
-    params_of = {name: paper.resolved[name][0] for name in chosen}
-    differences = {name: ['not a scenario of the study'] if (theirs := _study_parameters(name)) is None else
-                   study_differences(params_of[name], theirs) for name in chosen}
-    section = _platform_section(out, paper.fmt, on_platform, platform_summaries, platform_resolved, runs, results,
-                                findings, why_not, paper) if on_platform else None
-    md, html = write_report(out, summaries, results, findings, why_not, figures, params_of, differences,
-                            CAPTIONS, provenance(), platform=section, plant_notes=paper.plants,
-                            compensation=paper.compensation)
-    for finding in findings or []:
-        style = {True: 'green', False: 'red'}.get(finding.holds, 'yellow')  # type: ignore[arg-type]
-        judged = f' ({finding.judged})' if finding.judged else ''
-        console.print(f'  [{style}]finding {finding.number}: {finding.verdict}[/] - {finding.claim}{judged}',
-                      highlight=False)
-    held_on_platform = True
-    for system, decided in (section.findings.items() if section else ()):
-        if system == platform_study.CARTESIAN:
-            continue
-        if decided is None:  # as on the Cartesian twin: not a failure where the runs were not chosen
-            console.print(f'  {system}: findings not decided ({section.why_not.get(system)})',  # type: ignore[union-attr]
-                          markup=False, highlight=False)
-            continue
-        held = all(f.holds for f in decided)
-        held_on_platform &= held
-        console.print(f'  [{"green" if held else "red"}]{system}: {tally(decided)}[/]', highlight=False)
-    console.print(f'report: {click.format_filename(md)} and {click.format_filename(html)}', highlight=False)
-    failed = [n for n, s in summaries.items() if not s.get('finished')]
-    failed += [run.label for run in on_platform if not run.supervised and not platform_summaries[run.label]['finished']]
-    if failed:
-        ends = [summary_end(n, s, paper.resolved[n][0].run.dt) for n, s in summaries.items() if n in failed]
-        ends += [summary_end(label, platform_summaries[label], platform_resolved[label][0].run.dt)
-                 for label in failed if label in platform_summaries]
-        console.print(f'[red]not finished: {"; ".join(str(e) for e in ends if e is not None)}[/]', highlight=False)
-    return 1 if failed or not held_on_platform or (findings is not None and not all(f.holds for f in findings)) else 0
-
-
-def _platform_section(out: Path, fmt: str, on_platform: Sequence[platform_study.PlatformRun],
-                      summaries: dict[str, dict[str, Any]], resolved: dict[str, tuple[Parameters, list[Path]]],
-                      runs: dict[str, RunData], results: Sequence[Any], findings: Sequence[Any] | None,
-                      why_not: str | None, paper: Paper) -> PlatformSection:
-    """The platform runs analysed against the Cartesian references, their findings, leg speeds and figure.
-
-    A run that ended early (diverged) is a result: compared over the samples before its end, and the
-    findings judged on what exists (`rths_analysis.findings`).
-    """
-    from rths_analysis.plots_deviation import PLATFORM_CAPTION, plot_platform_deviation  # noqa: PLC0415 - matplotlib
-
-    cartesian = {r.run: r for r in results if r.run in platform_study.THROUGH_ACTUATOR and r.reference}
-    loaded = {run.label: load(out / run.folder, '/rths', None) for run in on_platform if not run.supervised}
-    analyses: dict[str, dict[str, Any]] = {}
-    decided: dict[str, Any] = {platform_study.CARTESIAN: findings}
-    reasons = {platform_study.CARTESIAN: why_not} if why_not else {}
-    pairs: dict[str, dict[str, tuple[RunData, RunData]]] = {}
-    for name in cartesian:
-        pairs[name] = {platform_study.CARTESIAN: (runs[name], runs[REFERENCE_OF[name]])}
-    for servo in platform_study.SERVOS:
-        mine = [run for run in on_platform if run.servo == servo and not run.supervised]
-        if not mine:
-            continue
-        system = platform_study.system_label(servo)
-        analyses[servo] = {}
-        for run in mine:
-            reference = runs.get(REFERENCE_OF[run.scenario])
-            note = [paper.plants[run.label]] if run.label in paper.plants else []
-            analyses[servo][run.scenario] = analyze_against(loaded[run.label], reference, note)
-            if reference is not None:
-                pairs.setdefault(run.scenario, {})[system] = (loaded[run.label], reference)
-        missing = [n for n in (*platform_study.THROUGH_ACTUATOR, 'reference', 'high_damping_reference')
-                   if n not in runs and n not in {run.scenario for run in mine}]
-        if missing:
-            reasons[system] = f'{", ".join(missing)} not run'
-            decided[system] = None
-            continue
-        decided[system] = decide({**runs, **{run.scenario: loaded[run.label] for run in mine}})
-    legs = {run.label: platform_study.leg_speeds(out / run.folder, resolved[run.label][0])
-            for run in on_platform if not run.supervised}
-    notes = [f'{label}: {note}' for label, note in paper.plants.items()]
-    figure = plot_platform_deviation(pairs, out / 'figures', fmt, notes) if pairs else None  # type: ignore[arg-type]
-    if figure is not None:
-        console.print(f'  {figure}', markup=False, highlight=False)
-    return PlatformSection(
-        servos=list(analyses), runs=list(on_platform), cartesian=cartesian, platform=analyses, findings=decided,
-        why_not=reasons, summaries=summaries, params={label: p for label, (p, _) in resolved.items()}, legs=legs,
-        figure=figure, caption=PLATFORM_CAPTION, cartesian_engine=paper.engine)
-
-
-def _study_parameters(name: str) -> Parameters | None:
-    """The study's parameters of a scenario, from the configuration installed with the package."""
-    try:
-        return config.resolve(config.study_config_dir(), name, [], [])[0]
-    except ParameterError:
-        return None
+    if end == 'interrupted':
+        _stop(job, 'stopped by SIGINT in the tracking compensation section', 130)
+    if end == 'incomplete':
+        _stop(job, f'the tracking compensation section: {lines[0]}', 130 if interrupted else 1)
+    return lines

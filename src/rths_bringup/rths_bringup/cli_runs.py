@@ -23,11 +23,12 @@ from rths_bringup.cli_options import (
     run_options,
 )
 from rths_bringup.errors import BudgetError, LaunchError, MergeError, RunDirError
-from rths_bringup.launcher import launch
-from rths_bringup.launcher import merge as merge_journals
+from rths_bringup.launcher import launch_graph
 from rths_bringup.live_layout import LAYOUT_FILE, LIVE_PORT
 from rths_bringup.placement import NODES
 from rths_bringup.progress import console, sample_progress
+from rths_bringup.run_bag import BagWrite
+from rths_bringup.run_bag import merge as merge_journals
 from rths_bringup.runs import StopRequest, check_run_dir, create_run_dir, simulate
 from rths_bringup.shm import clean_shared_memory
 from rths_bringup.summary import Summary, summary_location
@@ -172,12 +173,14 @@ def _simulate_quietly(params: Parameters, files: list[Path], scenario: str, over
 
 def simulate_in_parallel(runs: dict[str, tuple[Parameters, list[Path], str, list[str], Path]],
                          storage: str, fast: bool = False, stop: StopEvent | None = None, niceness: int = 0,
-                         silent: bool = False) -> dict[str, Summary]:
+                         silent: bool = False, ended: Callable[[str, Summary], None] | None = None
+                         ) -> dict[str, Summary]:
     """Independent in-process runs (label → parameters, files, scenario, overrides, folder), one per CPU at once.
 
     With ``fast``, each run the compiled rig engine gives whole is written from it (`simulate_one`);
     ``niceness``: the workers' (os.nice), beside other work; ``silent``: no line of the workers' own
-    (the caller says them, `report_run`); ``stop``: an event of the spawn context asking the runs to stop.
+    (the caller says them, `report_run`); ``stop``: an event of the spawn context asking the runs to stop;
+    ``ended``: told each run's label and summary as it ends.
 
     Each in a fresh (spawned) process, so that none inherits another's state. A run is handed
     out only when a process is free, so that a Ctrl-C or SIGTERM starts no other: the runs under
@@ -201,7 +204,10 @@ def simulate_in_parallel(runs: dict[str, tuple[Parameters, list[Path], str, list
                     break
                 finished, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in finished:
-                    done[running.pop(future)] = future.result()
+                    label = running.pop(future)
+                    done[label] = future.result()
+                    if ended is not None:
+                        ended(label, done[label])
         except BaseException:  # a Ctrl-C, a SIGTERM (`Terminated`): the runs under way end at their next exchange
             stop.set()
             wait(running)
@@ -260,23 +266,45 @@ def run_one(params: Parameters, files: list[Path], scenario: str, overrides: lis
             replace: dict[str, str] | None = None, space_check: bool = True,
             live: tuple[str, int] | None = None) -> Summary:
     """One distributed run with progress on the terminal."""
+    return run_graph(params, files, scenario, overrides, out, storage, overwrite, domain_id, namespace, replace,
+                     space_check, live)[1](None)
+
+
+def run_graph(params: Parameters, files: list[Path], scenario: str, overrides: list[str], out: Path, storage: str,
+              overwrite: bool, domain_id: int | None = None, namespace: str = '/rths',
+              replace: dict[str, str] | None = None, space_check: bool = True, live: tuple[str, int] | None = None,
+              deferred: bool = False) -> tuple[bool, Callable[[BagWrite | None], Summary]]:
+    """`run_one` up to the end of its processes: whether a stop was asked, and the call that ends the run.
+
+    That call writes the bag (by the ``writer`` given, else there) where ``deferred`` left it (no
+    progress of its writing): it may come from another thread while the next run goes. Else the
+    bag is written here, in the run's progress, and the call only ends the run.
+    """
     fresh_run_dir(out, overwrite, params, storage, distributed=True, space_check=space_check)
+    summary: Summary | None = None
     try:
         with sample_progress(f'{scenario} (ROS 2)', params.run.exchanges, params.run.dt_exchange) as progress:
-            summary = launch(params, out, scenario=scenario, storage=storage, domain_id=domain_id,
-                             namespace=namespace, parameter_files=[str(f) for f in files], overrides=overrides,
-                             replace=replace, progress=progress, live=live)
+            ended = launch_graph(params, out, scenario=scenario, storage=storage, domain_id=domain_id,
+                                 namespace=namespace, parameter_files=[str(f) for f in files], overrides=overrides,
+                                 replace=replace, progress=None if deferred else progress, live=live)
+            if not deferred:
+                summary = ended.finish()
     except LaunchError as err:
         raise UsageFailure(str(err)) from err
     except WriteError as err:  # the run folder stopped taking writes before the graph started
         console.print(f'{scenario}: failed - {err}', style='red', markup=False, highlight=False)
         sys.exit(1)
-    summary_at = summary.write(out)
-    with contextlib.suppress(OSError):  # a folder that takes no more writes keeps its marker as it was
-        jobs.finish(out, summary.reason if summary.status in PARTIAL_STATUSES else None)
-    _report(summary, out)
-    where_summary_went(summary_at, out)
-    return summary
+
+    def finish(writer: BagWrite | None) -> Summary:
+        done = summary if summary is not None else ended.finish(writer)
+        summary_at = done.write(out)
+        with contextlib.suppress(OSError):  # a folder that takes no more writes keeps its marker as it was
+            jobs.finish(out, done.reason if done.status in PARTIAL_STATUSES else None)
+        _report(done, out)
+        where_summary_went(summary_at, out)
+        return done
+
+    return ended.stop.requested is not None, finish
 
 
 @click.command('merge')

@@ -15,31 +15,26 @@ per run), `placement` (CPUs and scheduling), `processes` (starting, watching, st
 
 from __future__ import annotations
 
-import json
 import os
 import secrets
-import shutil
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import cast
 
-from rths_analysis.bag import Storage
-from rths_analysis.errors import JournalError
-from rths_analysis.journal import write_bag
 from rths_bringup.activities import Activities
 from rths_bringup.companions import LIVE, MANAGER, Manager, start_live
 from rths_bringup.diagnosis import Fault, Stall, fault_of, finished, hung_node
 from rths_bringup.domains import domain
-from rths_bringup.errors import LaunchError, MergeError
+from rths_bringup.errors import LaunchError
 from rths_bringup.placement import RECORDER, cpu_placement
 from rths_bringup.processes import JOURNALS, LOGS, Graph, node_command
+from rths_bringup.run_bag import BagWrite, write_run_bag
 from rths_bringup.runs import PARAMS_FILE, ProgressCallback, StopRequest, probe_write
 from rths_bringup.shm import clean_shared_memory
-from rths_bringup.summary import BAG_DIR, SUMMARY_FILE, Summary, graph_summary, summary_location
+from rths_bringup.summary import BAG_DIR, Summary, graph_summary
 from rths_common.errors import WriteError
-from rths_common.journal import SUFFIX
 from rths_common.lockstep_io import producers, startup_exchanges
 from rths_common.paramfiles import to_yaml
 from rths_common.params import Parameters
@@ -87,6 +82,41 @@ def launch(params: Parameters, out: Path, *, scenario: str, storage: str, domain
 
     ``live``: (host, port) of a live view (`rths_bringup.live`) to serve the loop's topics to Foxglove on.
     """
+    return launch_graph(params, out, scenario=scenario, storage=storage, domain_id=domain_id, namespace=namespace,
+                        parameter_files=parameter_files, overrides=overrides, replace=replace, progress=progress,
+                        live=live).finish()
+
+
+@dataclass
+class Ended:
+    """A run whose processes have all ended, its bag still to be written from the journals (`finish`)."""
+
+    graph: Graph
+    fault: Fault | None
+    stop: StopRequest
+    params: Parameters
+    scenario: str
+    storage: str
+    domain_id: int
+    parameter_files: list[str]
+    overrides: list[str]
+    progress: ProgressCallback | None
+    start: float
+
+    def finish(self, writer: BagWrite | None = None) -> Summary:
+        """The bag written (by ``writer``, else here with progress) and the run's summary (not yet written)."""
+        write_run_bag(self.graph, self.storage, self.progress, self.start, writer)
+        self.graph.mark('cleaned_up')
+        wall = time.perf_counter() - self.start
+        return graph_summary(self.params, self.graph, self.fault, self.stop.requested, self.scenario, self.storage,
+                             self.domain_id, wall, self.parameter_files, self.overrides)
+
+
+def launch_graph(params: Parameters, out: Path, *, scenario: str, storage: str, domain_id: int | None,
+                 namespace: str = DEFAULT_NAMESPACE, parameter_files: list[str], overrides: list[str],
+                 replace: dict[str, str] | None = None, progress: ProgressCallback | None = None,
+                 live: tuple[str, int] | None = None) -> Ended:
+    """`launch` up to the end of the run's processes (its domain free again): the bag is `Ended.finish`'s."""
     replace = replace or {}
     blocks = loop_of(params)
     nodes = [block.node for block in blocks]
@@ -119,11 +149,7 @@ def launch(params: Parameters, out: Path, *, scenario: str, storage: str, domain
                 fault.last_t = graph.last_t(fault.node, dt)
             clean_shared_memory(graph.env)
             fault = _named_write_error(graph, fault)
-            _write_bag(graph, storage, progress, start)
-            graph.mark('cleaned_up')
-    wall = time.perf_counter() - start
-    return graph_summary(params, graph, fault, stop.requested, scenario, storage, chosen, wall, parameter_files,
-                         overrides)
+    return Ended(graph, fault, stop, params, scenario, storage, chosen, parameter_files, overrides, progress, start)
 
 
 def run_id_of(params: Parameters, out: Path) -> str:
@@ -271,72 +297,6 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
     graph.mark('recorder_ended')
     report()
     return None
-
-
-def _write_bag(graph: Graph, storage: str, progress: ProgressCallback | None, start: float) -> None:
-    """The bag, from the recorder's journal of the loop topics and the nodes' journals of their record-only ones.
-
-    Whatever ended the run, every message journaled goes into the bag; a journal that cannot be
-    written into one (a full disk) is kept, and the summary says where.
-    """
-    folder = graph.out / JOURNALS
-    if not folder.is_dir():
-        graph.bag_written_by = f'nobody: {folder} is gone'
-        graph.bag_error = f'{folder}: no such folder (removed during the run?)'
-        return
-    journals = sorted(folder.glob(f'*{SUFFIX}'))
-    if not journals:
-        return
-    bag = graph.out / BAG_DIR
-    shutil.rmtree(bag, ignore_errors=True)
-    total = sum(p.stat().st_size for p in journals)
-
-    def report(written: int) -> None:
-        if progress:
-            progress(written, written, time.perf_counter() - start, f'writing the bag: {written} messages '
-                     f'({total / 2**20:.0f} MiB journaled)')
-
-    try:
-        graph.counts = write_bag(journals, bag, cast('Storage', storage), graph.namespace, report)
-    except (OSError, JournalError) as err:  # e.g. a full disk: the messages stay in the journals
-        shutil.rmtree(bag, ignore_errors=True)  # a bag cut short is no bag; the journals are the record
-        graph.bag_error = str(WriteError(bag, err)) if isinstance(err, OSError) else str(err)
-        graph.bag_written_by = (f'nobody ({graph.bag_error}); every message recorded is in {folder}: '
-                                f'`rths merge {graph.out}` writes the bag from it')
-        return
-    shutil.rmtree(folder)
-    graph.bag_written_by = 'launcher, from the journals'
-    graph.mark('bag_written')
-
-
-def merge(out: Path, namespace: str = DEFAULT_NAMESPACE) -> dict[str, int]:
-    """Write the bag of a run whose journals a write error left (`rths merge`); the messages per topic.
-
-    Its storage is the run's (summary.json); the journals are removed once the bag is written, and
-    the summary (brought back into the run folder where a full disk had sent it elsewhere) says who
-    wrote it. `MergeError` where there is nothing to merge or a bag already.
-    """
-    folder, bag = out / JOURNALS, out / BAG_DIR
-    journals = sorted(folder.glob(f'*{SUFFIX}')) if folder.is_dir() else []
-    if not journals:
-        raise MergeError(f'{out}: no journals to write a bag from ({folder} holds none)')
-    if bag.exists():
-        raise MergeError(f'{out}: it has a bag already ({bag}); remove it to write it again from the journals')
-    summary_file = summary_location(out)  # its folder's, or where a full disk sent it
-    summary = json.loads(summary_file.read_text(encoding='utf-8')) if summary_file is not None else None
-    storage = cast('Storage', (summary or {}).get('storage', 'mcap'))
-    try:
-        counts = write_bag(journals, bag, storage, namespace)
-    except OSError as err:
-        shutil.rmtree(bag, ignore_errors=True)
-        raise WriteError(bag, err) from err
-    shutil.rmtree(folder)
-    if summary is not None and summary_file is not None:
-        summary['extra'].update(bag_written_by='rths merge, from the journals', messages_per_topic=counts)
-        (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2) + '\n', encoding='utf-8')
-        if summary_file != out / SUMMARY_FILE:
-            summary_file.unlink()  # back in its run folder
-    return counts
 
 
 def _named_write_error(graph: Graph, fault: Fault | None) -> Fault | None:

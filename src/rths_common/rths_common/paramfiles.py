@@ -5,13 +5,14 @@ from __future__ import annotations
 import threading
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
-
-from ruamel.yaml import YAML
+from typing import TYPE_CHECKING, Any
 
 from rths_common.errors import ParameterError
 from rths_common.params import Parameters
 from rths_common.validation import from_flat
+
+if TYPE_CHECKING:
+    from ruamel.yaml import YAML
 
 
 def _flatten(tree: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
@@ -29,9 +30,13 @@ _PARSERS = threading.local()
 
 
 def _yaml() -> YAML:
-    """The calling thread's parser: making one looks for ruamel's plug-ins on disk; a loader is not shared."""
+    """The calling thread's parser: making one looks for ruamel's plug-ins on disk; a loader is not shared.
+
+    ruamel.yaml is loaded here, on the first use: a node process, which takes its parameters from rcl, never does.
+    """
     yaml: YAML | None = getattr(_PARSERS, 'yaml', None)
     if yaml is None:
+        from ruamel.yaml import YAML  # noqa: PLC0415 - a fifth of a node's start-up, and the nodes need none
         yaml = YAML(typ='safe', pure=True)  # YAML 1.2: 1e4 is a float, as for rcl's parser
         yaml.default_flow_style = None
         _PARSERS.yaml = yaml
