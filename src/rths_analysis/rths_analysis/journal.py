@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import heapq
 import json
+from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
@@ -83,7 +84,7 @@ def write_bag(journals: Path | Sequence[Path], bag: Path, storage: Storage, name
         if unknown:
             raise JournalError(f'{path}: topics {", ".join(unknown)} are not topics of the loop')
         names.extend(topics)
-        streams.extend(_topic_stream(path, name, order[name]) for name in topics)
+        streams.extend(_topic_streams(path, {name: order[name] for name in topics}))
     ordered = [topic for topic in ALL_TOPICS if topic.name in names]
     counts = dict.fromkeys((t.name for t in ordered), 0)
     with BagWriter(bag, storage, namespace, ordered) as writer:
@@ -99,10 +100,27 @@ def write_bag(journals: Path | Sequence[Path], bag: Path, storage: Storage, name
     return counts
 
 
-def _topic_stream(path: Path, name: str, rank: int) -> Iterator[tuple[int, int, int, str, memoryview]]:
-    """One topic's records of a journal, keyed for the merge: (stamp, rank of the topic, position, topic, CDR)."""
-    position = 0
-    for topic, stamp, data in read_journal(path)[1]:
-        if topic == name:
-            yield stamp, rank, position, topic, data
+def _topic_streams(path: Path, ranks: dict[str, int]) -> list[Iterator[tuple[int, int, int, str, memoryview]]]:
+    """Each topic's records of a journal, keyed for the merge: (stamp, rank of the topic, position, topic, CDR).
+
+    The journal is read once for all its topics (reading it once per topic took most of the bag's
+    time), and as the merge asks: a topic's stream takes the next records, keeping those of the
+    other topics until their streams ask (a few: the topics take turns every exchange).
+    """
+    records = read_journal(path)[1]
+    waiting: dict[str, deque[tuple[int, memoryview]]] = {name: deque() for name in ranks}
+
+    def stream(name: str, rank: int) -> Iterator[tuple[int, int, int, str, memoryview]]:
+        mine = waiting[name]
+        position = 0
+        while True:
+            while not mine:
+                record = next(records, None)
+                if record is None:
+                    return
+                waiting[record[0]].append(record[1:])
+            stamp, data = mine.popleft()
+            yield stamp, rank, position, name, data
             position += 1
+
+    return [stream(name, rank) for name, rank in ranks.items()]
