@@ -148,14 +148,21 @@ def _reproduce(job: jobs.Job, helpers: Helpers, paper: Paper, own: dict[str, tup
         console.print('[bold]tracking compensation[/] (fast engine, 2 processes beside the runs, at a lower priority)')
     try:
         paper.summaries = _run_study(job, paper.resolved, own, paper.engine, storage, helpers)
-    except BaseException:  # the study stopped: so do the platform's runs (their bags written) and the section
+    except BaseException:  # the study stopped: so do the section and the platform's runs (their bags written)
+        if compensation is not None:
+            compensation.stop()
         if aside is not None:
             aside.cancel()
         if compensation is not None:
             compensation.cancel()
         raise
-    platform_summaries = _finish_platform(job, aside)
-    paper.compensation = _compensation(job, compensation) if compensation is not None else []
+    try:
+        platform_summaries = _finish_platform(job, aside)
+        paper.compensation = _compensation(job, compensation) if compensation is not None else []
+    except BaseException:  # stopped on the platform: the section too
+        if compensation is not None:
+            compensation.cancel()
+        raise
     return report(paper, helpers, on_platform, platform_summaries, platform_resolved)
 
 

@@ -10,7 +10,8 @@ stopped, the bag is written with every sample the recorder got (by the launcher,
 from the recorder's journal, if the recorder itself was killed), and the summary
 names the node and the last t_k it published. Its parts: `domains` (a ROS_DOMAIN_ID
 per run), `placement` (CPUs and scheduling), `processes` (starting, watching, stopping),
-`shm` (Fast DDS shared-memory clean-up), `diagnosis` (who ended the run), `summary`.
+`shm` (Fast DDS shared-memory clean-up), `diagnosis` (who ended the run), `run_bag` (the bag from
+the journals: here, or by another process while the next run starts: `launch_graph`), `summary`.
 """
 
 from __future__ import annotations

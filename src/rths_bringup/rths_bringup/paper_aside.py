@@ -1,12 +1,16 @@
 """`rths paper`'s work beside its runs: the tracking compensation section, runs read back, figures drawn in parallel.
 
 The distributed runs leave CPU unused (their processes wait on one another every step, and on
-discovery at start-up), and nothing of the report but its last steps needs every run. So, as the
-platform's runs (`rths_bringup.aside`), in worker processes at a lower priority: the tracking
-compensation section from the start (it needs none of the runs), each run read back from its bag
-as soon as it is written (and a platform run's leg speeds), and once every run is read, the
-figures, two workers drawing at once. The report is what it was: the same runs read from the same
-bags, each figure drawn by the same function, only elsewhere and sooner.
+discovery at start-up), and nothing of the report but its last steps needs every run. So, in
+worker processes: the tracking compensation section from the start (it needs none of the runs;
+at a lower priority, as the platform's runs in `rths_bringup.aside`), and in two helpers each
+distributed run's bag while the next run starts, each run read back from its bag as soon as it
+is written (and a platform run's leg speeds), and once every run is read, the figures, two at
+once. (Where the kernel shares the CPUs by session, autogroup, the nodes, each in a session of
+its own, share them with this process's group whatever the niceness within it; the helpers'
+niceness 0 puts their work, on the way to the report, before the section's and the platform's.) The
+report is what it was: the same runs read from the same bags, each figure drawn by the same
+function, only elsewhere and sooner.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from rths_analysis.platform_study import LegSpeeds
 from rths_analysis.rundata import RunData
@@ -27,6 +31,8 @@ from rths_bringup.aside import NICENESS
 from rths_common.params import Parameters
 
 WORKERS = 2
+STOP_GRACE_S = 5.0
+"""How long the compensation section gets to end its runs once the reproduction stops, before it is killed."""
 """Processes reading runs and drawing figures (the machine's two CPUs once the runs have ended)."""
 FIGURE_GROUPS = (('deviation', 'ground_reaction', 'fig5_3_disc_path', 'npc_damping'),
                  ('fig5_3_disc', 'fig5_4_errors_x', 'fig5_5_beam', 'fig5_6_interface_wrench', 'npc_power_ratio'))
@@ -41,6 +47,12 @@ def _lowered(niceness: int) -> None:
 def _steady(niceness: int) -> None:
     """A helper's start: a Ctrl-C at the terminal is the parent's to act on, so that a bag being written is whole."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _lowered(niceness)
+
+
+def _apart(niceness: int) -> None:
+    """The section's start: a process group of its own with the processes it starts, which `cancel` stops at once."""
+    os.setpgid(0, 0)
     _lowered(niceness)
 
 
@@ -86,7 +98,8 @@ def _draw_platform(pairs: dict[str, dict[str, tuple[RunData, RunData]]], out: Pa
 class Helpers:
     """Worker processes reading the runs back and drawing the figures; a run's data once read (`run`)."""
 
-    def __init__(self, niceness: int = NICENESS) -> None:
+    def __init__(self, niceness: int = 0) -> None:
+        """``niceness`` 0: what they do is on the way to the report, before the section's and the platform's runs."""
         self._pool = _pool(WORKERS, niceness, _steady)
         self._runs: dict[str, Future[RunData]] = {}
         self._legs: dict[str, Future[LegSpeeds]] = {}
@@ -153,7 +166,7 @@ class CompensationAside:
     """`rths_study.compensation.section` in a worker process at a lower priority, started at once."""
 
     def __init__(self, base: Parameters, folder: Path, niceness: int = NICENESS) -> None:
-        self._pool = _pool(1, niceness)
+        self._pool = _pool(1, niceness, _apart)
         self._future = self._pool.submit(_section, base, folder)
 
     def result(self, say: Callable[[str], None]) -> Outcome:
@@ -175,11 +188,34 @@ class CompensationAside:
         return outcome
 
     def cancel(self) -> None:
-        """Stop the section (SIGINT: its sweeps end their runs under way) and wait for its worker to end."""
-        for pid in list(getattr(self._pool, '_processes', None) or {}):
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(pid, signal.SIGINT)
+        """Stop the section (`stop`) and wait for it to end: `STOP_GRACE_S`, then its processes are killed.
+
+        The reproduction stops without a report, so the section's runs are of no use: its processes
+        are not waited for beyond the grace (the batches its pool had queued would run on).
+        """
+        self.stop()
+        deadline = time.monotonic() + STOP_GRACE_S
+        for pid, process in self._workers().items():
+            process.join(max(0.0, deadline - time.monotonic()))
+            if process.is_alive():
+                self._signal(pid, signal.SIGKILL)
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def stop(self) -> None:
+        """Ask the section to stop (SIGINT to its group: its processes end their runs under way); no wait."""
+        for pid in self._workers():
+            self._signal(pid, signal.SIGINT)
+
+    def _workers(self) -> dict[int, Any]:
+        return dict(getattr(self._pool, '_processes', None) or {})
+
+    @staticmethod
+    def _signal(pid: int, signum: int) -> None:
+        try:
+            os.killpg(pid, signum)
+        except (ProcessLookupError, PermissionError):  # still starting: no group of its own yet
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signum)
 
 
 __all__ = ['FIGURE_GROUPS', 'CompensationAside', 'Helpers']
