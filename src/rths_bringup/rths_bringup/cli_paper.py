@@ -211,7 +211,10 @@ def _run_study(job: jobs.Job, resolved: dict[str, tuple[Parameters, list[Path]]]
     finishing: list[threading.Thread] = []
 
     def finish(name: str, end: Callable[[BagWrite | None], Summary]) -> None:
-        done[name] = end(helpers.write_bag)
+        try:
+            done[name] = end(helpers.write_bag)
+        except Exception:  # noqa: BLE001 - the helper lost (killed): the bag written here instead, nothing lost
+            done[name] = end(None)
         if done[name].status != 'interrupted':
             helpers.read(name, job.folder / name)
 
@@ -219,11 +222,11 @@ def _run_study(job: jobs.Job, resolved: dict[str, tuple[Parameters, list[Path]]]
         for name, (params, files) in resolved.items():
             stopped, end = run_graph(params, files, name, list(overrides[name]), job.folder / name, storage, True,
                                      deferred=True)
-            if stopped:  # a Ctrl-C or SIGTERM: its bag now, then the study ends
+            if stopped:  # a Ctrl-C or SIGTERM: its bag now (the study ends if the stop ended the run)
                 finish(name, end)
-                break
-            finishing.append(threading.Thread(target=finish, args=(name, end), name=f'{name} bag', daemon=True))
-            finishing[-1].start()
+            else:
+                finishing.append(threading.Thread(target=finish, args=(name, end), name=f'{name} bag', daemon=True))
+                finishing[-1].start()
             if any(s.status == 'interrupted' for s in done.values()):
                 break
     finally:
@@ -232,7 +235,7 @@ def _run_study(job: jobs.Job, resolved: dict[str, tuple[Parameters, list[Path]]]
     for name in resolved:
         if name in done:
             _stop_if_interrupted(job, name, done[name])
-    return {name: done[name].__dict__ for name in resolved}
+    return {name: done[name].__dict__ for name in resolved if name in done}
 
 
 def _stop_if_interrupted(job: jobs.Job, name: str, summary: Summary) -> None:
