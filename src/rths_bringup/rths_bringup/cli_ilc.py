@@ -24,8 +24,6 @@ from rths_common import jobs
 from rths_common.errors import JobFolderError, ParameterError
 from rths_common.paramfiles import with_overrides
 from rths_comp.ilc import save_correction
-from rths_study.ilc_trials import COLUMNS, identified, next_correction, trial_errors
-from rths_study.sweep import reference_of
 
 
 def trial_names(trials: int) -> list[str]:
@@ -36,11 +34,15 @@ def trial_names(trials: int) -> list[str]:
 
 def errors_of(run: RunData, reference: RunData) -> dict[str, float]:
     """The trial's row of the table (`rths_study.ilc_trials.trial_errors`, which the report's ILC trials use too)."""
+    from rths_study.ilc_trials import trial_errors  # noqa: PLC0415 - numba loads slowly: only where ilc runs
+
     return trial_errors(run.q_ip, run.q_ip_actual, run.disc[:, 1], reference.disc[:, 1])
 
 
 def write_table(out: Path, rows: list[dict[str, float]]) -> None:
     """ilc.csv (every column) and ilc.md (the same, for reading)."""
+    from rths_study.ilc_trials import COLUMNS  # noqa: PLC0415 - numba loads slowly: only where ilc runs
+
     with (out / 'ilc.csv').open('w', newline='', encoding='utf-8') as f:
         writer = csv.DictWriter(f, fieldnames=COLUMNS)
         writer.writeheader()
@@ -88,6 +90,9 @@ def draw(out: Path, rows: list[dict[str, float]]) -> None:
 def ilc(scenario: str | None, params_files: tuple[Path, ...], overrides: tuple[str, ...], config_dir: Path | None,
         trials: int, out: Path, overwrite: bool) -> None:
     """Iterative learning control: repeated trials, each a run folder, the correction learned from the last."""
+    from rths_study.ilc_trials import identified, next_correction  # noqa: PLC0415 - numba: only where ilc runs
+    from rths_study.sweep import reference_of  # noqa: PLC0415
+
     params, files = resolve_parameters(scenario, params_files, (*overrides, 'compensation.method=ilc'), config_dir)
     try:
         reference_params = reference_of(params)  # the ideal Cartesian loop without NPC, as a sweep's
