@@ -12,7 +12,8 @@ from rths_analysis.rundata import RunData, load_run
 from rths_bringup.runs import create_run_dir, simulate
 from rths_common.params import Parameters
 from tests.support import STUDY, scenario
-from tests.support.shared import once, shared_dir
+from tests.support.schedule import arrange, load_durations
+from tests.support.shared import once, shared_dir, under_xdist
 from tests.support.shm import ShmWatch
 
 
@@ -25,6 +26,13 @@ def pytest_configure(config: pytest.Config) -> None:
     del config
     if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Under xdist: the longest work first, the heaviest files spread over the workers (tests/support/schedule.py)."""
+    del config
+    if under_xdist():
+        arrange(items, load_durations())
 
 
 @pytest.fixture

@@ -22,6 +22,8 @@ from rths_common.topics import TOPICS
 from tests.support import CONFIG, ROOT, STUDY
 from tests.support.wording import divergence_in_units
 
+pytestmark = pytest.mark.spread  # many runs, one of a whole reproduction: over both workers
+
 RTHS = [sys.executable, '-m', 'rths_bringup']
 
 

@@ -29,7 +29,7 @@ from tests.support import ROOT, STUDY, SUPPORT, messages
 from tests.support.domains import free_domain, run_env
 from tests.support.wording import divergence_in_units
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.spread]  # its long runs over both workers
 RTHS = [sys.executable, '-m', 'rths_bringup']
 FAULTY = [sys.executable, str(SUPPORT / 'faulty_nodes.py')]
 DOMAINS = (150, 229)

@@ -28,6 +28,8 @@ from rths_common.topics import ALL_TOPICS, WRENCH
 from rths_engine.engine import DeclaredRun, run_declared
 from tests.support import ROOT, scenario
 
+pytestmark = pytest.mark.spread  # six full platform runs: over both workers
+
 RUNS = {run.label: run for run in platform_runs(THROUGH_ACTUATOR)}
 SUPERVISED = 'platform/lag/no_npc_supervised'
 PLATFORM_DIGESTS = {

@@ -3,12 +3,15 @@
 `./run` calls it when it prepares the venv, so that the first `rths paper` (whose platform runs go
 through the rig's kernel) or `rths sweep` loads the kernels in a second instead of compiling them
 for minutes. A kernel already cached for the code as it is loads and is run on a few samples only.
+The Cartesian kernel and the rig's compile in two processes at once (numba compiles on one CPU).
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 from rths_common import config
 from rths_engine.fast import simulate
@@ -18,20 +21,29 @@ SHORT = ('run.t_stop=0.001',)
 """A few samples: enough to compile a kernel for the argument types of the study's runs."""
 
 
-def warm() -> list[str]:
-    """Run each kernel on the study's configuration for a few samples (compiled where not yet cached)."""
+KERNELS: tuple[tuple[tuple[str, tuple[str, ...]], ...], ...] = (
+    (('the Cartesian loop', ()),),
+    (('the rig, lag servo', ('run.rig=stewart', 'stewart.servo=lag', 'safety.enabled=false')),
+     ('the rig, cascade servo', ('run.rig=stewart', 'stewart.servo=cascade', 'safety.enabled=true'))))
+"""(label, overrides of the npc scenario) of each run, by kernel: one process per kernel, its runs in turn."""
+
+
+def warm_one(runs: tuple[tuple[str, tuple[str, ...]], ...]) -> list[str]:
+    """Run one kernel on the study's configurations for a few samples each (compiled where not yet cached)."""
     done = []
     study = config.study_config_dir()
-    for label, scenario, overrides in (('the Cartesian loop', 'npc', ()),
-                                       ('the rig, lag servo', 'npc', ('run.rig=stewart', 'stewart.servo=lag',
-                                                                       'safety.enabled=false')),
-                                       ('the rig, cascade servo', 'npc', ('run.rig=stewart', 'stewart.servo=cascade',
-                                                                           'safety.enabled=true'))):
-        params, _ = config.resolve(study, scenario, [], [*SHORT, *overrides])
+    for label, overrides in runs:
+        params, _ = config.resolve(study, 'npc', [], [*SHORT, *overrides])
         start = time.perf_counter()
         simulate_rig(params) if params.run.rig == 'stewart' else simulate(params)
         done.append(f'{label}: {time.perf_counter() - start:.1f} s')
     return done
+
+
+def warm() -> list[str]:
+    """Every kernel warmed, each in a process of its own (spawned: numba is not forked), all at once."""
+    with ProcessPoolExecutor(len(KERNELS), mp_context=multiprocessing.get_context('spawn')) as pool:
+        return [line for lines in pool.map(warm_one, KERNELS) for line in lines]
 
 
 def main() -> None:
