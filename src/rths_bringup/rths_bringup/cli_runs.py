@@ -126,11 +126,13 @@ def simulate_one(params: Parameters, files: list[Path], scenario: str, overrides
     engine gives whole is written from it (`runs_fast`: the same folder).
     """
     fresh_run_dir(out, overwrite, params, storage, distributed=False, space_check=space_check)
-    from rths_bringup.runs_fast import simulate_fast  # noqa: PLC0415 - numba loads slowly: only where it runs
-
     request = StopRequest(stop_asked)  # a Ctrl-C in the fast path ends the scalar engine's after exchange 0
-    given = simulate_fast(params, out, scenario=scenario, storage=storage,  # type: ignore[arg-type]
-                          parameter_files=[str(f) for f in files], overrides=overrides, stop=request) if fast else None
+    given = None
+    if fast:
+        from rths_bringup.runs_fast import simulate_fast  # noqa: PLC0415 - numba loads slowly: only where it runs
+
+        given = simulate_fast(params, out, scenario=scenario, storage=storage,  # type: ignore[arg-type]
+                              parameter_files=[str(f) for f in files], overrides=overrides, stop=request)
     bar = contextlib.nullcontext(None) if quiet or given else sample_progress(scenario, params.run.exchanges,
                                                                                 params.run.dt_exchange)
     with bar as progress:
