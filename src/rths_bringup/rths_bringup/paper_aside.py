@@ -31,9 +31,9 @@ from rths_bringup.aside import NICENESS
 from rths_common.params import Parameters
 
 WORKERS = 2
+"""Processes reading runs and drawing figures (the machine's two CPUs once the runs have ended)."""
 STOP_GRACE_S = 5.0
 """How long the compensation section gets to end its runs once the reproduction stops, before it is killed."""
-"""Processes reading runs and drawing figures (the machine's two CPUs once the runs have ended)."""
 FIGURE_GROUPS = (('deviation', 'ground_reaction', 'fig5_3_disc_path', 'npc_damping'),
                  ('fig5_3_disc', 'fig5_4_errors_x', 'fig5_5_beam', 'fig5_6_interface_wrench', 'npc_power_ratio'))
 """The study's figures (`rths_analysis.plots.FIGURES`) in two groups of about the same drawing time, one per worker."""

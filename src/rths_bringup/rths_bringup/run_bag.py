@@ -30,7 +30,7 @@ BagWrite = Callable[[list[Path], Path, str, str], dict[str, int]]
 
 
 def write_run_bag(graph: Graph, storage: str, progress: ProgressCallback | None, start: float,
-               writer: BagWrite | None = None) -> None:
+                  writer: BagWrite | None = None) -> None:
     """The bag, from the recorder's journal of the loop topics and the nodes' journals of their record-only ones.
 
     Whatever ended the run, every message journaled goes into the bag; a journal that cannot be
