@@ -82,8 +82,12 @@ class Operator:
         return future.result()
 
     def close(self) -> None:
-        self.node.destroy_node()
-        self.rclpy.shutdown(context=self.context)
+        """Leave the domain (destroying its only node ends this process' participant there at once), before the
+        run ends: the last participant to close a port removes it, and the launcher's cleanup at the end of a
+        run removes only what no live process maps; an operator outliving the run would be left with both."""
+        if self.context.ok():
+            self.node.destroy_node()
+            self.rclpy.shutdown(context=self.context)
 
 
 @contextmanager
@@ -124,6 +128,7 @@ def test_an_operator_sees_every_node_s_status_and_the_legs_and_holds_the_rig(tmp
         assert all(0.3 < length < 0.6 for length in legs.position)  # metres, about the home length
         answer = operator.trigger('/rths/num_node/hold')
         assert answer.success and 'stops with a hold at its next exchange' in answer.message
+        operator.close()
         _, stderr = run.communicate(timeout=120)
     assert run.returncode == EXIT_HELD, stderr[-2000:]
     summary = json.loads((out / 'summary.json').read_text())
@@ -153,6 +158,7 @@ def test_an_operator_stops_the_cartesian_chain_and_each_of_its_nodes_reports(tmp
         assert 'transfer_node: supervisor' not in operator.statuses  # the chain is not supervised by default
         answer = operator.trigger('/rths/num_node/stop')
         assert answer.success and 'stops with an abort' in answer.message
+        operator.close()
         _, stderr = run.communicate(timeout=120)
     assert run.returncode == EXIT_ABORTED, stderr[-2000:]
     summary = json.loads((out / 'summary.json').read_text())
@@ -173,6 +179,7 @@ def test_deactivating_the_driver_during_its_loop_holds_the_run(tmp_path, clean_m
         future = client.call_async(ChangeState.Request(transition=Transition(label='deactivate')))
         operator.executor.spin_until_future_complete(future, timeout_sec=30)
         assert future.done() and future.result().success
+        operator.close()
         _, stderr = run.communicate(timeout=120)
     assert run.returncode == EXIT_HELD, stderr[-2000:]
     summary = json.loads((out / 'summary.json').read_text())
