@@ -29,7 +29,7 @@ from rths_analysis.rundata import load_run
 from rths_common.topics import RIG_LEGS_MEASURED
 from tests.support import ROOT, STUDY
 from tests.support.page import Page, read_page
-from tests.support.shared import shared_dir
+from tests.support.reproduction import analysis_json, reproduction
 
 pytestmark = pytest.mark.slow  # `rths paper` whole, shared by the module's tests
 
@@ -50,19 +50,12 @@ def rths(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([*RTHS, *args], cwd=ROOT, capture_output=True, text=True, timeout=900, check=False)
 
 
-def _reproduce(folder: Path) -> None:
-    done = rths('paper', '--engine', 'inprocess', '--out', str(folder / 'paper'))
-    assert done.returncode == 0, done.stderr[-3000:]
-
-
 @pytest.fixture(scope='module')
 def paper(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
-    """The study reproduced by `rths paper` with the in-process engine, the platform's runs included (default).
-
-    Some 260 MB of bags, made once for the session (under xdist once for all its workers: `shared_dir`).
-    """
-    with shared_dir(tmp_path_factory, 'platform', _reproduce) as folder:
-        yield folder / 'paper'
+    """The study reproduced by `rths paper` with the in-process engine, the platform's runs included (default);
+    shared with test_report."""
+    with reproduction(tmp_path_factory) as folder:
+        yield folder
 
 
 @pytest.fixture(scope='module')
@@ -77,9 +70,7 @@ def analysis(paper: Path) -> dict[tuple[str, str], Any]:
     for system, folder in SYSTEMS.items():
         for scenario in THROUGH:
             run = paper / folder / scenario
-            done = rths('analyze', str(run), '-r', str(paper / REFERENCE_OF[scenario]), '--json')
-            assert done.returncode == 0, done.stderr
-            out[system, scenario] = json.loads(done.stdout)
+            out[system, scenario] = analysis_json(run, paper / REFERENCE_OF[scenario])
     return out
 
 

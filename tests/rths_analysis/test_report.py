@@ -21,7 +21,7 @@ import pytest
 
 from tests.support import ROOT, STUDY
 from tests.support.page import read_page
-from tests.support.shared import shared_dir
+from tests.support.reproduction import analysis_json, reproduction
 
 pytestmark = pytest.mark.slow  # `rths paper` whole, shared by the module's tests
 
@@ -51,25 +51,11 @@ def rths(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([*RTHS, *args], cwd=ROOT, capture_output=True, text=True, timeout=600, check=False)
 
 
-def _reproduce(folder: Path) -> None:
-    done = rths('paper', '--engine', 'inprocess', '--no-platform', '--out', str(folder / 'paper'))
-    assert done.returncode == 0, done.stderr[-3000:]
-
-
 @pytest.fixture(scope='module')
 def paper(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
-    """The study reproduced by `rths paper` with the in-process engine (its platform section: test_platform_report).
-
-    Made once for the session (under xdist once for all its workers: `shared_dir`).
-    """
-    with shared_dir(tmp_path_factory, 'paper', _reproduce) as folder:
-        yield folder / 'paper'
-
-
-def analysis_json(run: Path, reference: Path | None) -> dict:
-    done = rths('analyze', str(run), *(['-r', str(reference)] if reference else []), '--json')
-    assert done.returncode == 0, done.stderr
-    return json.loads(done.stdout)
+    """The study reproduced by `rths paper` with the in-process engine, shared with test_platform_report."""
+    with reproduction(tmp_path_factory) as folder:
+        yield folder
 
 
 def test_the_measures_tables_are_the_analysis_cell_by_cell(paper):
@@ -169,11 +155,13 @@ def test_findings_in_one_unit_per_quantity_with_their_source(paper):
 
 def test_the_figures_show_the_findings(paper):
     page = read_page(paper / 'report.html')
-    # the study's nine, and the tracking compensation section's two (its methods, ILC's trials)
-    assert len(page.images) == 11 and 'deviation' in page.images
-    assert page.images[-2:] == ['compensation', 'ILC']
+    # the study's nine, the platform section's one, and the tracking compensation section's two (its methods,
+    # ILC's trials)
+    assert page.images == ['fig5_3_disc', 'fig5_3_disc_path', 'fig5_4_errors_x', 'fig5_5_beam',
+                           'fig5_6_interface_wrench', 'ground_reaction', 'npc_damping', 'npc_power_ratio', 'deviation',
+                           'platform_deviation_y', 'compensation', 'ILC']
     html = (paper / 'report.html').read_text(encoding='utf-8')
-    assert html.count('src="data:image/png;base64,') == 11 and 'src="figures' not in html
+    assert html.count('src="data:image/png;base64,') == 12 and 'src="figures' not in html
     assert len(page.captions) >= 9
     ratio = next(c for c in page.captions if 'P̃_err/P̃_tot' in c)
     assert 'idle' in ratio and 'saturated' in ratio
