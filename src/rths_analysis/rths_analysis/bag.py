@@ -13,7 +13,7 @@ import struct
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import Literal
+from typing import Literal, cast
 
 import lz4.frame
 import numpy as np
@@ -28,6 +28,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from rths_analysis.errors import BagError
 from rths_analysis.mcap_rows import write_rows
+from rths_analysis.mcap_walk import Segment, walk_chunk
 from rths_common import cdr
 from rths_common.planar import pose_to_fields, wrench_to_fields
 from rths_common.topics import CLOCK, DEFAULT_NAMESPACE, POSE, TOPICS, VECTOR, WRENCH, Topic
@@ -159,10 +160,17 @@ Signals = dict[str, tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]]
 def read_topics(path: Path, required: Iterable[str], optional: Iterable[str] = ()) -> tuple[Signals, str | None]:
     """Stamps (ns, from the headers) and doubles of absolute topic names, and a note if the file ends early.
 
-    Optional topics are read where the bag has them.
+    Optional topics are read where the bag has them. An MCAP bag's messages of one length are decoded
+    straight from its chunks (`rths_analysis.mcap_walk`), the same arrays as `decode_topics` of `read_raw`'s.
     """
-    raws, types, truncated = read_raw(path, required, optional)
-    return decode_topics(path, raws, types), truncated
+    needed = list(required)
+    files = _files(path)
+    if not files:
+        raws, types, truncated = read_raw(path, needed, optional)
+        return decode_topics(path, raws, types), truncated
+    segments, types, truncated = _read_mcap(files, set(needed) | set(optional))
+    _check(path, needed, types)
+    return {name: _decoded(path, name, types[name], parts) for name, parts in segments.items()}, truncated
 
 
 def read_raw(path: Path, required: Iterable[str], optional: Iterable[str] | None = ()) -> tuple[
@@ -177,11 +185,10 @@ def read_raw(path: Path, required: Iterable[str], optional: Iterable[str] | None
     """
     needed = list(required)
     wanted = None if optional is None else set(needed) | set(optional)
-    if not path.exists():
-        raise BagError(f'{path}: no such file or folder')
-    files = mcap_files(path)
+    files = _files(path)
     if files:
-        raws, types, truncated = _read_mcap(files, wanted)
+        segments, types, truncated = _read_mcap(files, wanted)
+        raws = {name: _messages(parts) for name, parts in segments.items()}
     else:
         with open_reader(path) as reader:
             types = {c.topic: c.msgtype for c in reader.connections}
@@ -189,26 +196,72 @@ def read_raw(path: Path, required: Iterable[str], optional: Iterable[str] | None
             for conn, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic in raws]):
                 raws[conn.topic].append(raw)
         truncated = None
+    _check(path, needed, types)
+    return raws, types, truncated
+
+
+def _files(path: Path) -> list[Path]:
+    if not path.exists():
+        raise BagError(f'{path}: no such file or folder')
+    return mcap_files(path)
+
+
+def _check(path: Path, needed: list[str], types: dict[str, str]) -> None:
     missing = [name for name in needed if name not in types]
     if missing:
         raise BagError(f'{path}: the bag lacks topic(s) {", ".join(missing)} '
                        f'(it has {", ".join(sorted(types)) or "none"})')
-    return raws, types, truncated
 
 
-_MESSAGE = struct.Struct('<HIQQ')  # channel id, sequence, log time, publish time
+def _messages(parts: list[Segment]) -> list[bytes | memoryview]:
+    """A topic's messages in file order, each its own bytes (half the time of views: no garbage collection)."""
+    out: list[bytes | memoryview] = []
+    for data, starts, stops in parts:
+        out.extend(map(data.__getitem__, map(slice, starts.tolist(), stops.tolist())))
+    return out
+
+
+def _rows(parts: list[Segment]) -> npt.NDArray[np.uint8] | None:
+    """A topic's messages as the rows of one array if they are all of one length (None otherwise)."""
+    sizes = {int(stops[0] - starts[0]) for _, starts, stops in parts}
+    if len(sizes) != 1 or not all(bool((stops - starts == stops[0] - starts[0]).all()) for _, starts, stops in parts):
+        return None
+    size = sizes.pop()
+    if size <= 0:
+        return None
+    blocks = []
+    for data, starts, _ in parts:
+        steps = np.diff(starts)
+        if len(starts) > 1 and bool((steps == steps[0]).all()) and steps[0] >= size:
+            blocks.append(np.ndarray((len(starts), size), np.uint8, data, int(starts[0]), (int(steps[0]), 1)))
+        else:
+            blocks.append(np.frombuffer(data, np.uint8)[starts[:, None] + np.arange(size)])
+    return np.concatenate(blocks)
 
 
 _MAGIC = b'\x89MCAP0\r\n'
 _CHUNK_TIMES = struct.Struct('<QQQI')  # start, end, uncompressed size, crc
 
 
-def _read_mcap(files: list[Path], wanted: set[str] | None) -> tuple[Raws, dict[str, str], str | None]:
+def _read_mcap(files: list[Path], wanted: set[str] | None) -> tuple[
+        dict[str, list[Segment]], dict[str, str], str | None]:
     """Top-level MCAP records of each file: schemas, channels and chunks (indexes and summary skipped)."""
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, int]] = {}
-    raws: Raws = {}
+    segments: dict[str, list[Segment]] = {}
     truncated = None
+
+    def definition(opcode: int, body: bytes) -> dict[int, str]:
+        record_type = Schema if opcode == Opcode.SCHEMA else Channel
+        record = record_type.read(ReadDataStream(io.BytesIO(body)))
+        if isinstance(record, Schema):
+            schemas[record.id] = record.name
+        elif isinstance(record, Channel):
+            channels[record.id] = (record.topic, record.schema_id)
+            if wanted is None or record.topic in wanted:
+                segments.setdefault(record.topic, [])
+        return {cid: topic for cid, (topic, _) in channels.items() if topic in segments}
+
     for file in files:
         data = file.read_bytes()
         if not data.startswith(_MAGIC):
@@ -225,31 +278,20 @@ def _read_mcap(files: list[Path], wanted: set[str] | None) -> tuple[Raws, dict[s
                 name_length = int.from_bytes(data[body + 28:body + 32], 'little')
                 compression = data[body + 32:body + 32 + name_length].decode()
                 start = body + 32 + name_length + 8
-                _parse_chunk(_chunk_bytes(compression, data[start:body + length], size), schemas, channels, raws,
-                             wanted)
+                topic_of = {cid: topic for cid, (topic, _) in channels.items() if topic in segments}
+                walk_chunk(_chunk_bytes(compression, data[start:body + length], size), topic_of, definition,
+                           segments, FAST_WALK)
             elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
-                _read_definition(opcode, data[body:body + length], schemas, channels, raws, wanted)
+                definition(opcode, data[body:body + length])
             elif opcode == Opcode.FOOTER:
                 break
             i = body + length
     types = {topic: schemas.get(schema, '') for topic, schema in channels.values()}
-    return raws, types, truncated
+    return segments, types, truncated
 
 
-def _read_definition(opcode: int, body: bytes, schemas: dict[int, str], channels: dict[int, tuple[str, int]],
-                     raws: Raws, wanted: set[str] | None) -> None:
-    record_type = Schema if opcode == Opcode.SCHEMA else Channel
-    _note(record_type.read(ReadDataStream(io.BytesIO(body))), schemas, channels, raws, wanted)
-
-
-def _note(record: object, schemas: dict[int, str], channels: dict[int, tuple[str, int]], raws: Raws,
-          wanted: set[str] | None) -> None:
-    if isinstance(record, Schema):
-        schemas[record.id] = record.name
-    elif isinstance(record, Channel):
-        channels[record.id] = (record.topic, record.schema_id)
-        if wanted is None or record.topic in wanted:
-            raws.setdefault(record.topic, [])
+FAST_WALK = True
+"""Whether chunks are walked by their pattern (`rths_analysis.mcap_walk`); False: record by record (the tests')."""
 
 
 def _chunk_bytes(compression: str, data: bytes, size: int) -> bytes:
@@ -262,38 +304,39 @@ def _chunk_bytes(compression: str, data: bytes, size: int) -> bytes:
     return data
 
 
-def _parse_chunk(data: bytes, schemas: dict[int, str], channels: dict[int, tuple[str, int]], raws: Raws,
-                 wanted: set[str] | None) -> None:
-    view, end, i = memoryview(data), len(data), 0
-    unpack = _MESSAGE.unpack_from
-    topic_of = {cid: raws[topic] for cid, (topic, _) in channels.items() if topic in raws}
-    while i < end:
-        opcode, length = data[i], int.from_bytes(data[i + 1:i + 9], 'little')
-        body = i + 9
-        if opcode == Opcode.MESSAGE:
-            target = topic_of.get(unpack(data, body)[0])
-            if target is not None:
-                target.append(view[body + _MESSAGE.size:body + length])
-        elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
-            _read_definition(opcode, data[body:body + length], schemas, channels, raws, wanted)
-            topic_of = {cid: raws[topic] for cid, (topic, _) in channels.items() if topic in raws}
-        i = body + length
-
-
 def decode_topics(path: Path, raws: Raws, types: dict[str, str]) -> Signals:
     """Stamps and doubles per topic from serialised messages (sorted by stamp if a writer was not)."""
-    out: Signals = {}
-    for name, messages in raws.items():
-        msgtype = types[name]
-        if msgtype == CLOCK:
-            stamps = np.array([cdr.stamp_of(r) for r in messages], dtype=np.int64)
-            values = np.zeros((len(stamps), 0))
-        elif msgtype in cdr.DOUBLES:
-            stamps, values = cdr.decode_many(messages, cdr.DOUBLES[msgtype])
-        else:
-            raise BagError(f'{path}: topic {name} has type {msgtype}, not one the bench reads')
-        if len(stamps) > 1 and np.any(np.diff(stamps) < 0):
-            order = np.argsort(stamps, kind='stable')
-            stamps, values = stamps[order], values[order]
-        out[name] = (stamps, values)
-    return out
+    return {name: _decoded(path, name, types[name], messages) for name, messages in raws.items()}
+
+
+def _decoded(path: Path, name: str, msgtype: str, given: list[bytes | memoryview] | list[Segment]) -> tuple[
+        npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """One topic's stamps and doubles, of its messages or of its segments in the chunks (one result either way).
+
+    Segments of messages of one length are decoded as the rows of one array; anything else message by message.
+    """
+    if msgtype != CLOCK and msgtype not in cdr.DOUBLES:
+        raise BagError(f'{path}: topic {name} has type {msgtype}, not one the bench reads')
+    decoded: tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]] | None = None
+    messages: list[bytes | memoryview]
+    if given and isinstance(given[0], tuple):
+        parts = given
+        rows = _rows(parts)
+        if rows is not None and msgtype == CLOCK:
+            clocks = cdr.clock_stamps(rows)
+            decoded = None if clocks is None else (clocks, np.zeros((len(clocks), 0)))
+        elif rows is not None:
+            decoded = cdr.decode_rows(rows, cdr.DOUBLES[msgtype])
+        messages = _messages(parts) if decoded is None else []
+    else:
+        messages = cast(list[bytes | memoryview], given)
+    if decoded is None and msgtype == CLOCK:
+        stamps = np.array([cdr.stamp_of(r) for r in messages], dtype=np.int64)
+        decoded = stamps, np.zeros((len(stamps), 0))
+    elif decoded is None:
+        decoded = cdr.decode_many(messages, cdr.DOUBLES[msgtype])
+    stamps, values = decoded
+    if len(stamps) > 1 and np.any(np.diff(stamps) < 0):
+        order = np.argsort(stamps, kind='stable')
+        stamps, values = stamps[order], values[order]
+    return stamps, values

@@ -238,14 +238,50 @@ def decode_many(raws: Sequence[bytes | memoryview], n_doubles: int) -> tuple[
     """Stamps (ns) and an (n, n_doubles) array of many messages; fast when they share one layout."""
     if not raws:
         return np.zeros(0, dtype=np.int64), np.zeros((0, n_doubles))
-    first = bytes(raws[0])
+    size = len(raws[0])
+    if size and bool((np.fromiter(map(len, raws), dtype=np.int64, count=len(raws)) == size).all()):
+        fast = decode_rows(np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(len(raws), size), n_doubles)
+        if fast is not None:
+            return fast
+    else:
+        decode_stamped(raws[0], n_doubles)  # the first message's fault, named first
+    return _decode_each(raws, n_doubles)
+
+
+def decode_rows(rows: npt.NDArray[np.uint8], n_doubles: int) -> tuple[
+        npt.NDArray[np.int64], npt.NDArray[np.float64]] | None:
+    """`decode_many` of messages of one length, row i of ``rows`` message i, in one frombuffer.
+
+    None where they are not all of the first message's layout (little endian, its frame_id's length):
+    `decode_many` then decodes each. Raises as `decode_stamped` if the first message is not stamped.
+    """
+    first = rows[0].tobytes()
     _, frame_id, _ = decode_stamped(first, n_doubles)
     layout = StampedLayout(frame_id, n_doubles)
-    if first[:4] == _LITTLE and all(len(r) == layout.size for r in raws):
-        records = np.frombuffer(b''.join(raws), dtype=layout.dtype)
-        if (records['length'] == len(frame_id) + 1).all():
-            stamps = records['sec'].astype(np.int64) * NS_PER_S + records['nanosec']
-            return stamps, records['values'].astype(np.float64)
+    if first[:4] != _LITTLE or rows.shape[1] != layout.size:
+        return None
+    records = np.ascontiguousarray(rows).reshape(-1).view(layout.dtype)
+    if not (records['length'] == len(frame_id) + 1).all():
+        return None
+    stamps = records['sec'].astype(np.int64) * NS_PER_S + records['nanosec']
+    return stamps, records['values'].astype(np.float64)
+
+
+def _decode_each(raws: Sequence[bytes | memoryview], n_doubles: int) -> tuple[
+        npt.NDArray[np.int64], npt.NDArray[np.float64]]:
     decoded = [decode_stamped(r, n_doubles) for r in raws]
     return (np.array([d[0] for d in decoded], dtype=np.int64),
             np.array([d[2] for d in decoded], dtype=np.float64).reshape(-1, n_doubles))
+
+
+def clock_stamps(rows: npt.NDArray[np.uint8]) -> npt.NDArray[np.int64] | None:
+    """`stamp_of` of every row of messages of one length (Clocks), at once; None unless all are little endian."""
+    if rows.shape[1] < _HEADER + 8:
+        return None
+    rows = np.ascontiguousarray(rows)
+    if not (rows[:, :_HEADER] == np.frombuffer(_LITTLE, dtype=np.uint8)).all():
+        return None
+    sec = rows[:, _HEADER:_HEADER + 4].copy().view('<i4').ravel()
+    nanosec = rows[:, _HEADER + 4:_HEADER + 8].copy().view('<u4').ravel()
+    stamps: npt.NDArray[np.int64] = sec.astype(np.int64) * NS_PER_S + nanosec
+    return stamps
