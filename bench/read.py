@@ -59,7 +59,7 @@ def reading(root: Path, bag: Path) -> list[float | str]:
 
 
 def analyze(root: Path, runs: Path) -> tuple[float, str]:
-    """CPU seconds (user + system, imports included) of ``rths analyze npc -r reference`` by ``root``, and its output."""
+    """CPU seconds (user + system, imports paid) of ``rths analyze npc -r reference`` by ``root``, and its output."""
     env = {**os.environ, 'PYTHONPATH': os.pathsep.join(str(root / 'src' / p) for p in PACKAGES)}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     done = subprocess.run([sys.executable, '-m', 'rths_bringup', 'analyze', str(runs / 'npc'), '-r',
