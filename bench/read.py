@@ -63,8 +63,10 @@ def analyze(root: Path, runs: Path) -> tuple[float, str]:
     env = {**os.environ, 'PYTHONPATH': os.pathsep.join(str(root / 'src' / p) for p in PACKAGES)}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     done = subprocess.run([sys.executable, '-m', 'rths_bringup', 'analyze', str(runs / 'npc'), '-r',
-                           str(runs / 'reference'), '--json'], cwd='/', env=env, check=True, capture_output=True,
+                           str(runs / 'reference'), '--json'], cwd='/', env=env, check=False, capture_output=True,
                           text=True, timeout=900)
+    if done.returncode:
+        raise SystemExit(f'{root}: rths analyze failed:\n{done.stderr}')
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime, done.stdout
 

@@ -179,9 +179,10 @@ def read_raw(path: Path, required: Iterable[str], optional: Iterable[str] | None
 
     ``optional`` None reads every topic of the bag.
 
-    MCAP files are read chunk by chunk with the `mcap` library and their message records parsed
-    directly (some ten times faster than per-message reading); a file cut short is read up to
-    where it ends. sqlite3 bags are read with `rosbags`.
+    MCAP files are read chunk by chunk and their message records found directly: by the chunk's
+    repeating pattern, verified with numpy, where it has one (`rths_analysis.mcap_walk`), else
+    record by record; each message is its own bytes. A file cut short is read up to where it
+    ends. sqlite3 bags are read with `rosbags`.
     """
     needed = list(required)
     wanted = None if optional is None else set(needed) | set(optional)
