@@ -3,7 +3,8 @@
 Makes three 4 s runs with this checkout (`rths sim`: npc and reference, Cartesian, 440 011 messages
 each; npc on the Stewart platform, 840 021), then, alternately for the baseline and this checkout, each
 in a process of its own importing the checkout's src/: `read_raw` (every topic's messages) and
-`read_topics` (decoded) of the Cartesian and the platform bag, and the whole `rths analyze npc -r
+`read_topics` (decoded) of the Cartesian and the platform bag, `compare_bags` of each with itself
+(`rths compare`'s work), and the whole `rths analyze npc -r
 reference` (its CPU with the imports, from the child's rusage). Medians of --repeat; both checkouts'
 results are compared (digests of the raws and of the decoded arrays).
 
@@ -47,12 +48,17 @@ topics = time.process_time() - start
 decoded = hashlib.sha256()
 for name, (stamps, values) in signals.items():
     decoded.update(name.encode() + stamps.tobytes() + values.tobytes() + str(values.shape).encode())
-print(json.dumps([raw, topics, digest.hexdigest(), decoded.hexdigest()]))
+from rths_analysis.compare import compare_bags
+start = time.process_time()
+same = compare_bags(Path(bag), Path(bag)).identical
+compared = time.process_time() - start
+print(json.dumps([raw, topics, compared, digest.hexdigest(), decoded.hexdigest(), same]))
 """
 
 
 def reading(root: Path, bag: Path) -> list[float | str]:
-    """CPU seconds of read_raw and read_topics of ``bag`` by the checkout ``root``, and digests of what they gave."""
+    """CPU seconds of read_raw, read_topics and compare_bags (the bag with itself) of ``bag`` by the checkout
+    ``root``, digests of what the first two gave, and the comparison's verdict."""
     done = subprocess.run([sys.executable, '-c', TIMED, str(root), str(bag), *PACKAGES], cwd='/', check=True,
                           capture_output=True, text=True, timeout=900)
     return list(json.loads(done.stdout.splitlines()[-1]))
@@ -89,8 +95,8 @@ def main() -> None:
             for _ in range(args.repeat):
                 for name, root in checkouts.items():
                     got[name].append(reading(root, bag))
-            same = {tuple(r[2:]) for rs in got.values() for r in rs}
-            for column, what in ((0, 'read_raw'), (1, 'read_topics')):
+            same = {tuple(r[3:]) for rs in got.values() for r in rs}
+            for column, what in ((0, 'read_raw'), (1, 'read_topics'), (2, 'compare')):
                 base = statistics.median(float(r[column]) for r in got['baseline'])
                 this = statistics.median(float(r[column]) for r in got['this'])
                 print(f'  {label:9} {what:11} baseline {base:.3f} s, this {this:.3f} s CPU: {base / this:.1f}x')
