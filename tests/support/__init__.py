@@ -8,8 +8,6 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from rosbags.rosbag2 import Reader
-
 from rths_common import config
 from rths_common.params import Parameters
 
@@ -27,13 +25,16 @@ def scenario(name: str | None, *overrides: str) -> Parameters:
 
 
 def messages(path: Path) -> dict[str, list[bytes]]:
-    """Every serialised message of a bag (a run folder or its bag/ folder), per topic, in order."""
+    """Every serialised message of a bag (a run folder or its bag/ folder), per topic, in order.
+
+    Read by the bench's own reader (`rths_analysis.bag.read_raw`, a fifth of rosbags' CPU), which
+    tests/rths_analysis/test_bag_read.py holds to the record-by-record walk and test_bag.py to rosbags' reading.
+    """
+    from rths_analysis.bag import read_raw
+
     bag = path / 'bag' if (path / 'bag').is_dir() else path
-    with Reader(bag) as reader:
-        out: dict[str, list[bytes]] = {c.topic: [] for c in reader.connections}
-        for conn, _, raw in reader.messages():
-            out[conn.topic].append(bytes(raw))
-    return out
+    raws, _, _ = read_raw(bag, [], None)
+    return {topic: [bytes(raw) for raw in found] for topic, found in raws.items()}
 
 
 @contextmanager
