@@ -1,14 +1,16 @@
-"""The launcher of the distributed loop: the contract's nodes and a recorder, each its own process.
+"""The launcher of the distributed loop: the contract's nodes, each its own process (and a recorder if one is needed).
 
 There is no ``ros2 launch`` here, so this does its job: it gives the run its own
 ROS_DOMAIN_ID and localhost-only discovery, starts the nodes with the run's
-resolved parameter file and the recorder beside them (it subscribes once the
-nodes are connected; they wait for it before the first sample), chooses each
-process' scheduling and CPU, shows progress, and ends every process it started.
-A node that dies, hangs or refuses its input ends the run: the others are
-stopped, the bag is written with every sample the recorder got (by the launcher,
-from the recorder's journal, if the recorder itself was killed), and the summary
-names the node and the last t_k it published. Its parts: `domains` (a ROS_DOMAIN_ID
+resolved parameter file, chooses each process' scheduling and CPU, shows progress
+(from the nodes' journals), and ends every process it started. Every bench node
+journals its own outputs, so no recorder is on the loop's path: one is started
+only for a node replaced by a lab's own (``--node``), which journals nothing, to
+record that node's topics (it subscribes once the nodes are connected; they wait
+for it before the first sample). A node that dies, hangs or refuses its input
+ends the run: the others are stopped, the bag is written from every journal (all
+that each process had flushed), and the summary names the node and the last t_k
+it journaled. Its parts: `domains` (a ROS_DOMAIN_ID
 per run), `placement` (CPUs and scheduling), `processes` (starting, watching, stopping),
 `shm` (Fast DDS shared-memory clean-up), `diagnosis` (who ended the run), `run_bag` (the bag from
 the journals: here, or by another process while the next run starts: `launch_graph`), `summary`.
@@ -29,6 +31,7 @@ from rths_bringup.companions import LIVE, MANAGER, Manager, start_live
 from rths_bringup.diagnosis import Fault, Stall, fault_of, finished, hung_node
 from rths_bringup.domains import domain
 from rths_bringup.errors import LaunchError
+from rths_bringup.journal_watch import JournalWatch
 from rths_bringup.placement import RECORDER, cpu_placement
 from rths_bringup.processes import JOURNALS, LOGS, Graph, node_command
 from rths_bringup.run_bag import BagWrite, write_run_bag
@@ -36,7 +39,7 @@ from rths_bringup.runs import PARAMS_FILE, ProgressCallback, StopRequest, probe_
 from rths_bringup.shm import clean_shared_memory
 from rths_bringup.summary import BAG_DIR, Summary, graph_summary
 from rths_common.errors import WriteError
-from rths_common.lockstep_io import producers, startup_exchanges
+from rths_common.lockstep_io import RECORDER_READY_ENV, RECORDER_READY_FILE, producers, startup_exchanges
 from rths_common.paramfiles import to_yaml
 from rths_common.params import Parameters
 from rths_common.session import JOURNAL_DIR_ENV, RECORDER_GO_FILE, STATUS_DIR_ENV
@@ -161,6 +164,12 @@ def run_id_of(params: Parameters, out: Path) -> str:
 def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, storage: str,
          replace: dict[str, str], samples: int, dt: float, stop: StopRequest, progress: ProgressCallback | None,
          start: float, run_id: str, live: tuple[str, int] | None = None) -> Fault | None:
+    # the bench's nodes journal every output; the recorder only takes what a replacement publishes
+    graph.recorded = recorded_topics(graph, replace)
+    graph.journals = JournalWatch(graph.out / JOURNALS, params.ros.frame_id,
+                                  [name for name in graph.nodes if name not in replace])
+    if graph.recorded:  # the bench's nodes wait for it (their first samples are the replacement's inputs)
+        graph.env[RECORDER_READY_ENV] = str(graph.out / LOGS / RECORDER_READY_FILE)
     for name, module in graph.nodes.items():
         # the bench's own nodes run SCHED_BATCH; a replacement (a rig's driver) keeps its own policy
         # and a replacement publishes every sample of its record-only topics for the recorder (it may not journal)
@@ -170,15 +179,14 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
                     without=(JOURNAL_DIR_ENV,) if name in replace else (),
                     cwd=Path.cwd() if name in replace else None)
     manager = Manager(graph, params)
-    # the recorder starts with the nodes (its start-up overlaps theirs) but subscribes only once the
+    # a recorder starts with the nodes (its start-up overlaps theirs) but subscribes only once the
     # loop is connected, so that every writer serves its loop readers before the recorder
-    graph.recorded = recorded_topics(graph, replace)
     recorder = graph.start(RECORDER, [sys.executable, '-m', 'rths_bringup.recorder', '--out',
                                       str(graph.out / BAG_DIR), '--storage', storage,
                                       '--topics', *graph.recorded, '--ros-args',
                                       '--params-file', str(params_file), '-r', f'__ns:={namespace}',
                                       '-p', f'ros.run_id:={run_id}'],
-                           stdout_pipe=True, policy='idle')
+                           stdout_pipe=True, policy='idle') if graph.recorded else None
     # the loop is connected when each of the bench's own nodes has matched its peers in both directions;
     # a replacement may say so too (a bench node from elsewhere, e.g. colcon's install/) or not (a
     # rig's driver): it gets REPLACEMENT_READY_S more, then its peers' matches stand for it
@@ -209,7 +217,7 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
         refused = manager.fault(graph)
         if refused is not None:
             return refused
-        if recorder.proc.poll() is not None:
+        if recorder is not None and recorder.proc.poll() is not None:
             # the recorder gives up as the nodes do (ros.startup_timeout); a node's own report, which it writes
             # after its log reached /rosout, says why the loop did not connect: it comes within the grace
             ended_at = held_since.setdefault(RECORDER, time.monotonic())
@@ -225,14 +233,15 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
         if stop.requested:
             return None
         time.sleep(0.02)
-    (graph.out / LOGS / RECORDER_GO_FILE).touch()
+    if recorder is not None:
+        (graph.out / LOGS / RECORDER_GO_FILE).touch()
     graph.mark('connected')
     # no wait for the recorder here: the nodes wait for it to match, and the loop below watches it
     doings = Activities(graph)
 
     def report(note: str = '') -> None:
         if progress:
-            done = min(graph.counts.values(), default=0)  # the recorder's topics (no /clock since it takes the loop's)
+            done = min(graph.done().values(), default=0)  # every topic's exchanges on disk
             progress(min(done, samples), samples, time.perf_counter() - start, note or doings.line())
 
     first_timeout: float | None = None
@@ -247,7 +256,7 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
         if _received_all(graph, first_round):
             stall.limit = params.ros.timeout + STALL_MARGIN_S
         if live is not None and LIVE not in graph.children and _received_all(graph, 1):
-            start_live(graph, params_file, live)  # the recorder has matched every writer: the view is not it
+            start_live(graph, params_file, live)  # the loop runs (any recorder matched): the view is not its reader
         if stop.requested:
             return None
         refused = manager.fault(graph)
@@ -268,7 +277,7 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
         all_finished = all(r is not None and r['status'] == 'finished' for r in reported.values())
         # a node's work off the loop (a rig's ramps at its controller's pace) is life; a run whose every
         # node reported finished is never a stall, whatever its teardown takes
-        if first_timeout is None and not all_finished and stall.stalled(sum(graph.counts.values()) + doings.count):
+        if first_timeout is None and not all_finished and stall.stalled(graph.activity() + doings.count):
             return Fault('graph', 'stalled', f'no message for {stall.limit:g} s and no node reported why; '
                          f'the newest stamps: {graph.last}')
         if first_timeout is not None and (time.monotonic() - first_timeout > params.ros.timeout + 1.0
@@ -285,19 +294,38 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
         if all(code == 0 for code in ended.values()):
             graph.mark('nodes_ended')
             break
-        if recorder.proc.poll() not in (None, 0) or (recorder.proc.poll() == 0 and not _complete(graph)):
+        if recorder is not None and (recorder.proc.poll() not in (None, 0)
+                                     or (recorder.proc.poll() == 0 and not _complete(graph))):
             return Fault(RECORDER, 'failed', graph.write_error or f'the recorder ended early (see {recorder.log})')
         time.sleep(0.05)
-    # it stops once it has every sample and has written the bag, reporting as it writes
-    stall = Stall(params.ros.timeout)
-    while recorder.proc.poll() is None and not stall.stalled(graph.events_seen):
+    if recorder is not None:  # it stops once it has every sample of the replaced node's topics
+        stall = Stall(params.ros.timeout)
+        while recorder.proc.poll() is None and not stall.stalled(graph.events_seen):
+            graph.drain_events()
+            report(graph.writing or 'writing the bag')
+            time.sleep(0.02)
         graph.drain_events()
-        report(graph.writing or 'writing the bag')
-        time.sleep(0.02)
-    graph.drain_events()
-    graph.mark('recorder_ended')
+        graph.mark('recorder_ended')
+    graph.loop_window = loop_window(graph, recorder is not None)
     report()
     return None
+
+
+def loop_window(graph: Graph, recorded: bool) -> tuple[float, float] | None:
+    """When the loop ran (seconds since the epoch): the recorder's first and last message, else the nodes' own.
+
+    A node reports when its loop started and when its last sample went out (journaled): the
+    window is the earliest start to the latest end.
+    """
+    if recorded:
+        done = graph.recorder_done or {}
+        first, last = done.get('first_at'), done.get('last_at')
+    else:
+        reports = [graph.status(name) or {} for name in graph.nodes]
+        starts = [r['loop_started_at'] for r in reports if r.get('loop_started_at')]
+        ends = [r['last_sample_at'] for r in reports if r.get('last_sample_at')]
+        first, last = (min(starts), max(ends)) if starts and ends else (None, None)
+    return (float(first), float(last)) if first and last and last > first else None
 
 
 def _named_write_error(graph: Graph, fault: Fault | None) -> Fault | None:
@@ -317,14 +345,14 @@ def _named_write_error(graph: Graph, fault: Fault | None) -> Fault | None:
 
 
 def recorded_topics(graph: Graph, replace: dict[str, str]) -> list[str]:
-    """What the recorder takes: the loop topics, and the record-only ones of a node replaced by a foreign one."""
-    return [t.name for t in ALL_TOPICS if t.name in graph.producer_of
-            and (t.consumers or graph.producer_of[t.name] in replace)]
+    """What a recorder takes: every topic of a node replaced by a foreign one (the bench's nodes journal theirs)."""
+    return [t.name for t in ALL_TOPICS if graph.producer_of.get(t.name) in replace]
 
 
 def _received_all(graph: Graph, samples: int) -> bool:
-    """The recorder has reported every sample of every topic it records."""
-    return len(graph.counts) == len(graph.recorded) and min(graph.counts.values()) >= samples
+    """Every topic of the run has ``samples`` exchanges on disk (the nodes' journals, the recorder's counts)."""
+    done = graph.done()
+    return len(done) == len(graph.producer_of) and min(done.values()) >= samples
 
 
 def _complete(graph: Graph) -> bool:

@@ -1,4 +1,4 @@
-"""The processes of one run: started with their logs, watched, their reports and the recorder's events read, stopped."""
+"""The processes of one run: started with their logs, watched (reports, journals, a recorder's events), stopped."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
+from rths_bringup.journal_watch import JournalWatch
 from rths_bringup.placement import Policy, prepare_child
 from rths_common.topics import TOPICS
 
@@ -57,7 +58,11 @@ class Graph:
     producer_of: dict[str, str] = field(default_factory=dict)
     """The node that publishes each topic."""
     recorded: list[str] = field(default_factory=list)
-    """The topics the recorder takes (the others the nodes journal themselves)."""
+    """The topics the recorder takes (a replaced node's; the others the nodes journal themselves)."""
+    journals: JournalWatch | None = None
+    """The bench nodes' journals, watched: how far the run has got."""
+    loop_window: tuple[float, float] | None = None
+    """When the loop ran, seconds since the epoch (`rths_bringup.launcher.loop_window`)."""
     bag_written_by: str = 'recorder'
     bag_error: str | None = None
     """Why the bag could not be written from the journals (they are kept: `rths merge` writes it later)."""
@@ -122,11 +127,26 @@ class Graph:
         path = self.out / LOGS / f'{name}.status.json'
         return json.loads(path.read_text(encoding='utf-8')) if path.is_file() else None
 
+    def done(self) -> dict[str, int]:
+        """Per topic, the exchanges on disk so far: the nodes' journals' (from their sizes), the recorder's counts."""
+        return {**(self.journals.exchanges() if self.journals is not None else {}), **self.counts}
+
+    def activity(self) -> int:
+        """A count that grows while the loop runs: bytes journaled by the nodes and messages the recorder got."""
+        return (self.journals.sizes() if self.journals is not None else 0) + sum(self.counts.values())
+
     def last_t(self, name: str, dt: float) -> float | None:
-        """The last t_k the recorder got from a node (its newest output stamp)."""
-        stamps = [self.last.get(t.name, -1) for t in TOPICS if self.producer_of.get(t.name) == name]
+        """The last t_k a node's journal or the recorder holds of it (its newest output stamp)."""
+        last = dict(self.last)
+        if self.journals is not None and name not in self.recorded_nodes():
+            last.update(self.journals.read([name])[1])
+        stamps = [last.get(t.name, -1) for t in TOPICS if self.producer_of.get(t.name) == name]
         newest = max(stamps, default=-1)
         return newest * 1e-9 if newest >= 0 else None
+
+    def recorded_nodes(self) -> set[str]:
+        """The nodes whose topics the recorder takes (replaced ones: they journal nothing)."""
+        return {self.producer_of[t] for t in self.recorded if t in self.producer_of}
 
     def stop(self, names: Sequence[str], grace: float = STOP_GRACE_S) -> None:
         """End the named processes (`end_processes`)."""

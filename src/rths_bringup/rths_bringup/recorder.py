@@ -4,8 +4,9 @@ Bag timestamps are the messages' header stamps (simulated time), so a distribute
 run gives the same bag as the in-process engine. During the run the messages go to a
 journal beside the bag (`rths_common.journal`: raw bytes, one file write per batch); the
 bag is written from it once the loop has ended, because writing it through rosbags while
-the loop runs slowed the loop (docs/PERFORMANCE.md). Under the launcher it records the loop
-topics into the run's journals/ and the launcher writes the bag from every journal. It
+the loop runs slowed the loop (docs/PERFORMANCE.md). Under the launcher the nodes journal their
+own outputs; it runs only for a node replaced by a lab's own (``--node``), records that node's topics
+into the run's journals/, and the launcher writes the bag from every journal. It
 stops when every topic has all its samples, or on SIGINT/SIGTERM after draining what is
 still in flight (exit 130, 143 as the nodes); either way the bag is written and closed valid (a second
 signal does not cut that short). It records one run (`rths_bringup.recorder_guard`: the producers'
@@ -46,7 +47,7 @@ from rths_bringup.recorder_guard import NAME, RunGuard, poll, wait_for_run
 from rths_common import cdr
 from rths_common.errors import ParameterError, WriteError
 from rths_common.journal import SUFFIX, JournalWriter
-from rths_common.lockstep_io import WAIT_SLICE_NS
+from rths_common.lockstep_io import RECORDER_READY_FILE, WAIT_SLICE_NS
 from rths_common.params import Parameters
 from rths_common.ros import LOOP_QOS, msg_class, prepare_environment
 from rths_common.session import (
@@ -308,6 +309,8 @@ def record(node: Node, params: Parameters, out: Path, storage: Storage, only: li
             recorder = Recorder(node, sink, params.run.exchanges, topics)
             recorder.wait_for_match(timeout, stop)
             say('ready', namespace=node.get_namespace())
+            if os.environ.get(STATUS_DIR_ENV):  # the bench's nodes wait for it before their first sample
+                (Path(os.environ[STATUS_DIR_ENV]) / RECORDER_READY_FILE).touch()
             next_report = next_guard = time.monotonic()
             while not recorder.complete and not stop:
                 recorder.spin(WAIT_SLICE_NS)

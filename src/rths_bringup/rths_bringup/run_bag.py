@@ -18,6 +18,7 @@ from rths_analysis.bag import Storage
 from rths_analysis.errors import JournalError
 from rths_analysis.journal import write_bag
 from rths_bringup.errors import MergeError
+from rths_bringup.journal_watch import read_records
 from rths_bringup.processes import JOURNALS, Graph
 from rths_bringup.runs import ProgressCallback
 from rths_bringup.summary import BAG_DIR, SUMMARY_FILE, summary_location
@@ -31,7 +32,7 @@ BagWrite = Callable[[list[Path], Path, str, str], dict[str, int]]
 
 def write_run_bag(graph: Graph, storage: str, progress: ProgressCallback | None, start: float,
                   writer: BagWrite | None = None) -> None:
-    """The bag, from the recorder's journal of the loop topics and the nodes' journals of their record-only ones.
+    """The bag, from the nodes' journals of their outputs (and a recorder's of a replaced node's topics).
 
     Whatever ended the run, every message journaled goes into the bag; a journal that cannot be
     written into one (a full disk) is kept, and the summary says where. ``writer``: who writes it
@@ -59,6 +60,7 @@ def write_run_bag(graph: Graph, storage: str, progress: ProgressCallback | None,
                         write_bag(journals, bag, cast('Storage', storage), graph.namespace, report))
     except (OSError, JournalError) as err:  # e.g. a full disk: the messages stay in the journals
         shutil.rmtree(bag, ignore_errors=True)  # a bag cut short is no bag; the journals are the record
+        graph.counts = read_records(journals)[0]  # what the summary counts: every journaled message
         graph.bag_error = str(WriteError(bag, err)) if isinstance(err, OSError) else str(err)
         graph.bag_written_by = (f'nobody ({graph.bag_error}); every message recorded is in {folder}: '
                                 f'`rths merge {graph.out}` writes the bag from it')

@@ -186,7 +186,7 @@ def graph_summary(params: Parameters, graph: Graph, fault: Fault | None, stopped
     elif exchanges == run.exchanges:
         status, reason = 'failed', 'every sample was recorded'
     else:
-        status, reason = 'failed', f'the recorder got only {exchanges} of {run.exchanges} exchanges on every topic'
+        status, reason = 'failed', f'the journals hold only {exchanges} of {run.exchanges} exchanges on every topic'
     if graph.bag_error is not None:
         reason = (f'{reason}; the bag could not be written ({graph.bag_error}): every message recorded is in '
                   f'{graph.out / JOURNALS}, and `rths merge {graph.out}` writes the bag from it')
@@ -220,14 +220,13 @@ def graph_summary(params: Parameters, graph: Graph, fault: Fault | None, stopped
 
 
 def _loop_timing(graph: Graph, simulated: float) -> dict[str, float | list[float]]:
-    """Wall time from the first sample to the last at the recorder: the loop without start-up and teardown.
+    """Wall time from the first sample to the last (the nodes' or a recorder's): the loop without start-up and teardown.
 
     Also when that was (seconds since the epoch), so that a benchmark can tell what the machine did meanwhile.
     """
-    done = graph.recorder_done or {}
-    first, last = done.get('first_at'), done.get('last_at')
-    if not first or not last or last <= first:
+    if graph.loop_window is None:
         return {}
+    first, last = graph.loop_window
     return {'loop_wall_time_s': last - first, 'loop_real_time_factor': simulated / (last - first),
             'loop_window_epoch_s': [first, last]}
 

@@ -1,8 +1,9 @@
 """A journal: messages appended to a file as they are published or received, cheaply, and kept on a fault.
 
-Appending the raw bytes costs a fraction of writing a bag: one file write per batch. The
-recorder journals what it receives; under the launcher every node also journals its own
-record-only topics instead of sending each sample through DDS to the recorder. The bag is
+Appending the raw bytes costs a fraction of writing a bag: one file write per batch. Under
+the launcher every node journals each of its outputs, the bytes it publishes, instead of
+sending each sample through DDS to a recorder; the recorder journals what it receives (started
+by hand, or under the launcher the topics of a node replaced by a lab's own). The bag is
 written from the journals after the loop (`rths_analysis.journal.write_bag`).
 
 Format: one JSON line ``{"format": "rths-journal", "version": 1, "topics": [...]}`` naming the

@@ -1,11 +1,12 @@
 """The lock-step node's traffic: matching its peers, publishing its outputs, taking its inputs stamp by stamp.
 
 Loop topics (another block reads them) go out at once; record-only ones are gathered and go
-out in bursts while the node would wait anyway, and under the launcher into the node's own
-journal. An input is used only if its stamp is exactly the one expected, so nothing is
-computed from stale, missing, duplicated or reordered data; a wait longer than the timeout
-stops the node with a report naming the input, its producer and t_j. The exchange loop that
-drives this is `rths_common.lockstep`.
+out in bursts while the node would wait anyway. Under the launcher every output also goes into
+the node's own journal, exactly the bytes it publishes: the bag is merged from the journals, and
+a recorder runs only for a node replaced by a lab's own (which journals nothing). An input is
+used only if its stamp is exactly the one expected, so nothing is computed from stale, missing,
+duplicated or reordered data; a wait longer than the timeout stops the node with a report naming
+the input, its producer and t_j. The exchange loop that drives this is `rths_common.lockstep`.
 """
 
 from __future__ import annotations
@@ -37,6 +38,10 @@ FLUSH_CHUNK = 8
 """Record-only messages published between two looks at the awaited input."""
 WAIT_SLICE_NS = 100_000_000
 """Longest single wait: signals are handled between slices."""
+RECORDER_READY_ENV = 'RTHS_RECORDER_READY'
+"""Under the launcher, set only when it runs a recorder (for a replaced node's topics): the file the recorder makes
+once it has matched them, which the bench's nodes wait for before their first sample."""
+RECORDER_READY_FILE = 'recorder.ready'
 
 
 def startup_exchanges(blocks: Sequence[Block]) -> int:
@@ -113,12 +118,13 @@ class LockstepIO(NodeSession):
         self._batch_limit = p.ros.record_batch * max(len(self._batched), 1)
         self._pending: deque[tuple[Callable[[bytes], None], bytes]] = deque()
         self._draining = False
-        # under the launcher the record-only samples go to the node's own journal, and to DDS
-        # (for live viewers) only every ros.live_every exchanges: the recorder needs them not
+        # under the launcher every output goes to the node's own journal (the bag is merged from them), and
+        # the record-only ones to DDS (for live viewers) only every ros.live_every exchanges: no recorder needs them
         folder = os.environ.get(JOURNAL_DIR_ENV)
-        self._journal = (JournalWriter(Path(folder) / f'{name}.journal', [t.name for t in self.block.gives
-                                                                         if t.name in self._batched])
-                         if folder and self._batched else None)
+        self._journal = (JournalWriter(Path(folder) / f'{name}.journal', [t.name for t in self.block.gives])
+                         if folder else None)
+        self._journal_limit = p.ros.record_batch * len(self.block.gives)
+        """Records gathered before one write of the journal: ros.record_batch exchanges."""
         self._live_every = p.ros.live_every
         self._inputs = {t.name: _Input(RawInput(self.node, t), self.producer_of[t.name]) for t in self.block.inputs}
         self.foreign: dict[str, dict[str, object]] = {}
@@ -139,7 +145,8 @@ class LockstepIO(NodeSession):
         Both directions of every match are awaited: a reader that has not yet discovered a
         writer drops its samples. Then the node tells the launcher it is connected, which lets
         the recorder subscribe only then, so that every writer serves its loop readers before
-        the recorder (Fast DDS delivers in matching order).
+        the recorder (Fast DDS delivers in matching order). Under the launcher the node journals
+        its outputs itself; it waits only for a recorder the launcher runs (`RECORDER_READY_ENV`).
         """
         deadline = time.monotonic_ns() + self.startup_timeout_ns
         self.log.info('waiting for its peers')
@@ -162,8 +169,12 @@ class LockstepIO(NodeSession):
                                     f'({", ".join(publishers)}) where only {entry.producer} should be: another '
                                     'run or a stray node on this domain', topic=topic, publishers=publishers)
         self.mark_ready()
+        by_hand = self._journal is None
         if self.params.ros.wait_for_recorder:
-            self._wait_for_readers_of_outputs(1, deadline, ' and the recorder', recorded_only=self._journal is not None)
+            if by_hand:
+                self._wait_for_readers_of_outputs(1, deadline, ' and the recorder')
+            else:
+                self._wait_for_launched_recorder(deadline)
         # Matched is not yet settled: a sample published the moment a match is reported was lost
         # at times here (twice in some fifty runs, never repaired), so let discovery finish.
         time.sleep(SETTLE_S)
@@ -171,25 +182,35 @@ class LockstepIO(NodeSession):
         if differ:
             raise LockstepError('refused', f'{self.name}: its peers do not run what it runs, refused before the '
                                 f'first sample: {"; ".join(differ)}', disagreements=differ)
-        if self.params.ros.wait_for_recorder and self._recorder_left():
+        if by_hand and self.params.ros.wait_for_recorder and self._recorder_left():
             # the reader taken for the recorder left (a recorder of another run, which refused it): this run's
             self._wait_for_readers_of_outputs(1, max(deadline, time.monotonic_ns() + self.startup_timeout_ns),
-                                              ' and the recorder', recorded_only=self._journal is not None)
+                                              ' and the recorder')
             time.sleep(SETTLE_S)
         self.loop_started = time.monotonic()
+        self.report['loop_started_at'] = time.time()  # seconds since the epoch: the loop's window in the summary
         self.log.info(f'started: {self.exchanges} exchanges of {self.exchange_ns * 1e-6:g} ms')
 
     def _recorder_left(self) -> bool:
-        """Some output the recorder takes has no reader besides its consumers any more."""
-        return any(output.readers() < len(self.consumers_of[name]) + 1 for name, output in self._outputs.items()
-                   if not (self._journal is not None and name in self._batched))
+        """Some output has no reader besides its consumers any more (started by hand: the recorder takes them all)."""
+        return any(output.readers() < len(self.consumers_of[name]) + 1 for name, output in self._outputs.items())
 
-    def _wait_for_readers_of_outputs(self, extra_readers: int, deadline: int, extra: str,
-                                     recorded_only: bool = False) -> None:
-        """Each output's readers; with ``recorded_only``, only the outputs the recorder takes (the loop's)."""
+    def _wait_for_launched_recorder(self, deadline: int) -> None:
+        """Under the launcher, until its recorder (if it runs one) has matched the replaced node's topics."""
+        ready = os.environ.get(RECORDER_READY_ENV)
+        if not ready:
+            return
+        path = Path(ready)
+
+        def missing() -> str:
+            return ('no recorder (recorder_node, which records the replaced node\'s topics, has not subscribed) — '
+                    'see logs/recorder.log, or set ros.wait_for_recorder:=false')
+
+        self._wait_until(path.exists, deadline, missing, RECORDER_READY_FILE)
+
+    def _wait_for_readers_of_outputs(self, extra_readers: int, deadline: int, extra: str) -> None:
+        """Each output's readers: its consumers and ``extra_readers`` more (the recorder)."""
         for name, output in self._outputs.items():
-            if recorded_only and name in self._batched:
-                continue
             consumers = self.consumers_of[name]
             wanted = len(consumers) + extra_readers
             who = ', '.join(consumers) or 'no node'
@@ -223,13 +244,15 @@ class LockstepIO(NodeSession):
         """The output of exchange j: at once on a loop topic, gathered on a record-only one."""
         stamp = j * self.exchange_ns
         data = self._encode[topic](stamp, values)
+        journal = self._journal
         if topic not in self._batched:
             try:
                 self._outputs[topic].publish(data)
             except PUBLISH_ERROR as err:
                 raise self._blocked(topic, stamp, err) from err
+            if journal is not None:
+                journal.add(topic, stamp, data)
             return
-        journal = self._journal
         if journal is not None:
             journal.add(topic, stamp, data)
             if j % self._live_every:
@@ -278,7 +301,7 @@ class LockstepIO(NodeSession):
         bursts off the loop's critical path. Returns the input's sample if it arrived meanwhile.
         """
         journal = self._journal
-        if journal is not None and journal.pending >= self._batch_limit:
+        if journal is not None and journal.pending >= self._journal_limit:
             journal.flush()  # one write per batch, while the node would wait anyway
         if not self._draining and len(self._pending) < self._batch_limit:
             return None
@@ -390,6 +413,7 @@ class LockstepIO(NodeSession):
     def finish(self, timeout: float | None = None) -> None:
         """Publish what is gathered and wait until every reader has every message (at most ``timeout`` s)."""
         self.flush()
+        self.report['last_sample_at'] = time.time()  # every sample out and journaled: the loop's window ends
         limit = self.params.ros.timeout if timeout is None else timeout
         deadline = time.monotonic() + limit
         for topic, output in self._outputs.items():

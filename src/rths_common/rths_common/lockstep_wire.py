@@ -2,8 +2,8 @@
 
 A node publishes each output and takes each input once per exchange. Bound as one closure each
 (the encoder with its struct, the publisher, the journal, the stamp discipline), a sample
-costs a few calls instead of a dozen lookups and calls: on a machine where the four nodes and
-the recorder share two CPUs, that CPU is the loop's step (docs/PERFORMANCE.md, "The distributed
+costs a few calls instead of a dozen lookups and calls: on a machine where the four nodes share
+two CPUs, that CPU is the loop's step (docs/PERFORMANCE.md, "The distributed
 loop"). The bytes are those of `rths_common.cdr.StampedLayout.encode` and
 `rths_common.journal.JournalWriter.add`, and every check of an input is
 `rths_common.lockstep_io.LockstepIO.receive`'s: a sample that is not the next one in order
@@ -57,9 +57,26 @@ def record_encoder(topic: Topic, frame: str, index: int) -> cdr.Encoder:
 
 
 def sender(io: LockstepIO, topic: Topic) -> Sender:
-    """The output's `LockstepIO.publish` as one closure: at once on a loop topic, gathered on a record-only one."""
+    """The output's `LockstepIO.publish` as one closure: at once on a loop topic, gathered on a record-only one.
+
+    Under the launcher (a journal) a loop topic's record is packed once: its message is what goes out.
+    """
     name, exchange_ns = topic.name, io.exchange_ns
     publish = io._outputs[name].publish
+    journal = io._journal
+    if name not in io._batched and journal is not None:
+        record = record_encoder(topic, io.params.ros.frame_id, journal.index[name])
+        append, head = journal.append, RECORD.size
+
+        def send_now_journaled(j: int, value: Values) -> None:
+            data = record(j * exchange_ns, value)
+            try:
+                publish(data[head:])
+            except PUBLISH_ERROR as err:
+                raise io._blocked(name, j * exchange_ns, err) from err
+            append(data)
+
+        return send_now_journaled
     if name not in io._batched:
         encode = io._encode[name]
 
@@ -73,7 +90,6 @@ def sender(io: LockstepIO, topic: Topic) -> Sender:
 
         return send_now
     pending = io._pending.append
-    journal = io._journal
     if journal is None:
         encode = io._encode[name]
         return lambda j, value: pending((publish, encode(j * exchange_ns, value)))
