@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from rths_analysis.compare import compare_bags
+from rths_bringup.journal_watch import JournalWatch
 from rths_bringup.placement import NODES, cpu_placement
 from rths_common import cdr
 from rths_common.lockstep import STOP_ACK_S
@@ -96,7 +97,7 @@ def test_distributed_bag_equals_the_in_process_bag(scenario, study_dir, tmp_path
     assert result.identical, result.differences
     assert result.messages == 40001 * 11
     assert sorted(p.name for p in (out / 'logs').glob('*.log')) == [
-        'exp_node.log', 'npc_node.log', 'num_node.log', 'recorder.log', 'transfer_node.log']
+        'exp_node.log', 'npc_node.log', 'num_node.log', 'transfer_node.log']  # no recorder: the nodes journal
     assert summary['initial_state']['preloads']['f_0y'] == pytest.approx(98.1, rel=1e-12)
     assert not processes_of(out)
 
@@ -192,11 +193,11 @@ def domain_of(out: Path) -> str:
     return next(v.split(b'=', 1)[1].decode() for v in environ if v.startswith(b'ROS_DOMAIN_ID='))
 
 
-def wait_until_running(out: Path, proc: subprocess.Popen[str], megabytes: float = 0.6) -> None:
-    """Until the recorder has journaled some thousand samples of the loop topics (the bag is written at the end)."""
-    journal = out / 'journals' / 'recorder.journal'
+def wait_until_running(out: Path, proc: subprocess.Popen[str], journal: str = 'num_node') -> None:
+    """Until a journal (num_node's, or the recorder's) holds some thousand exchanges (the bag is written at the end)."""
+    watch = JournalWatch(out / 'journals', 'world', [journal])
     deadline = time.monotonic() + 120
-    while not journal.exists() or journal.stat().st_size < megabytes * 2**20:
+    while min(watch.exchanges().values(), default=0) < 1750:
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline
         time.sleep(0.05)
@@ -260,10 +261,15 @@ def test_a_killed_node_ends_the_run_with_a_valid_bag(node, tmp_path, short_refer
 
 
 def test_a_killed_recorder_loses_nothing_it_received(tmp_path, short_reference, clean_machine):
+    """A recorder runs for a replaced node's topics (the bench's nodes journal their own): killed, it keeps them."""
     out = tmp_path / 'recorder'
-    proc = start(out)
-    wait_until_running(out, proc)
-    os.kill(pid_of(out, 'rths_bringup.recorder'), signal.SIGKILL)
+    proc = start(out, '--node', f'transfer_node={sys.executable} tests/support/plain_driver.py')
+    wait_until_running(out, proc, 'recorder')
+    pid = pid_of(out, 'rths_bringup.recorder')
+    placement = cpu_placement(True, sorted(os.sched_getaffinity(0)))
+    assert os.sched_getaffinity(pid) == ({placement['recorder']} if placement else os.sched_getaffinity(0))
+    assert os.sched_getscheduler(pid) == os.SCHED_IDLE
+    os.kill(pid, signal.SIGKILL)
     code, _ = ended(proc)
     assert code == 1
     summary = summary_of(out)
@@ -388,10 +394,10 @@ def test_ctrl_c_stops_every_process_and_keeps_the_bag(tmp_path, short_reference,
     proc = start(out)
     wait_until_running(out, proc)
     placement = cpu_placement(True, sorted(os.sched_getaffinity(0)))
-    for name, module in [*NODES.items(), ('recorder', 'rths_bringup.recorder')]:  # while they run
+    for name, module in NODES.items():  # while they run (no recorder: the nodes journal their outputs)
         pid = pid_of(out, module)
         assert os.sched_getaffinity(pid) == ({placement[name]} if placement else os.sched_getaffinity(0))
-        assert os.sched_getscheduler(pid) == (os.SCHED_IDLE if name == 'recorder' else os.SCHED_BATCH)
+        assert os.sched_getscheduler(pid) == os.SCHED_BATCH
     proc.send_signal(signal.SIGINT)
     code, _ = ended(proc)
     assert code == 130  # as a shell reports a command that Ctrl-C stopped
@@ -478,7 +484,7 @@ def test_a_stray_publisher_on_a_loop_topic_changes_nothing_and_is_reported(tmp_p
         assert 0 < seen['samples'] <= 400  # dropped, every one the node got (a reader drops those of a writer it
         # has not yet discovered: some of the first may never reach it)
         assert len(seen['publishers']) == 2 and '/rths/num_node' in seen['publishers']  # the stray's: maybe unnamed
-    assert 0 < foreign['recorder']['ip/command'] <= 400
+    assert 'recorder' not in foreign  # none ran: each node journals what it publishes, no stray sample among them
     assert not processes_of(out)
 
 

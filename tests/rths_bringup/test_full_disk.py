@@ -110,7 +110,7 @@ def test_a_full_disk_in_a_distributed_run_names_the_write_error_and_merges_later
     assert f'every message recorded is in {out}/journals, and `rths merge {out}` writes the bag' in summary['reason']
     assert not (out / 'bag').exists()  # a bag cut short is no bag: the journals are the record
     journals = sorted(p.name for p in (out / 'journals').iterdir())
-    assert journals == ['exp_node.journal', 'npc_node.journal', 'num_node.journal', 'recorder.journal']
+    assert journals == ['exp_node.journal', 'npc_node.journal', 'num_node.journal', 'transfer_node.journal']
     subprocess.run(['mount', '-o', 'remount,size=64m', str(small_disk)], check=True)  # room again
     merged = rths('merge', str(out))
     assert merged.returncode == 0, merged.stderr

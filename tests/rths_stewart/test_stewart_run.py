@@ -48,7 +48,7 @@ def test_the_rig_s_distributed_runs_equal_the_in_process_run(tmp_path: Path, cle
     distributed = finish([*RTHS, 'run', '-s', 'npc', '-o', str(tmp_path / 'run'), *RIG])
     assert distributed.returncode == 0, distributed.stderr[-2000:]
     assert sorted(p.name for p in (tmp_path / 'run' / 'logs').glob('*.log')) == [
-        'lifecycle_manager.log', 'npc_node.log', 'num_node.log', 'recorder.log', 'stewart_driver.log']
+        'lifecycle_manager.log', 'npc_node.log', 'num_node.log', 'stewart_driver.log']
     result = compare_bags(tmp_path / 'run', tmp_path / 'sim')
     assert result.identical, result.differences
     assert result.messages == SAMPLES * 21  # the loop's eleven topics and the rig's ten

@@ -39,8 +39,7 @@ FLUSH_CHUNK = 8
 WAIT_SLICE_NS = 100_000_000
 """Longest single wait: signals are handled between slices."""
 RECORDER_READY_ENV = 'RTHS_RECORDER_READY'
-"""Under the launcher, set only when it runs a recorder (for a replaced node's topics): the file the recorder makes
-once it has matched them, which the bench's nodes wait for before their first sample."""
+"""Set by a launcher that runs a recorder (for a replaced node's topics): the file it makes once matched."""
 RECORDER_READY_FILE = 'recorder.ready'
 
 
@@ -198,15 +197,10 @@ class LockstepIO(NodeSession):
     def _wait_for_launched_recorder(self, deadline: int) -> None:
         """Under the launcher, until its recorder (if it runs one) has matched the replaced node's topics."""
         ready = os.environ.get(RECORDER_READY_ENV)
-        if not ready:
-            return
-        path = Path(ready)
-
-        def missing() -> str:
-            return ('no recorder (recorder_node, which records the replaced node\'s topics, has not subscribed) — '
-                    'see logs/recorder.log, or set ros.wait_for_recorder:=false')
-
-        self._wait_until(path.exists, deadline, missing, RECORDER_READY_FILE)
+        if ready:
+            self._wait_until(Path(ready).exists, deadline, lambda: 'no recorder (recorder_node, for the replaced '
+                             'node\'s topics) — see logs/recorder.log, or set ros.wait_for_recorder:=false',
+                             RECORDER_READY_FILE)
 
     def _wait_for_readers_of_outputs(self, extra_readers: int, deadline: int, extra: str) -> None:
         """Each output's readers: its consumers and ``extra_readers`` more (the recorder)."""
@@ -249,7 +243,7 @@ class LockstepIO(NodeSession):
             try:
                 self._outputs[topic].publish(data)
             except PUBLISH_ERROR as err:
-                raise self._blocked(topic, stamp, err) from err
+                raise lockstep_wire.blocked(self, topic, stamp, err) from err
             if journal is not None:
                 journal.add(topic, stamp, data)
             return
@@ -267,31 +261,12 @@ class LockstepIO(NodeSession):
             try:
                 publish(data)
             except PUBLISH_ERROR as err:
-                raise self._blocked(self._topic_of(publish), cdr.stamp_of(data), err) from err
+                raise lockstep_wire.blocked(self, self._topic_of(publish), cdr.stamp_of(data), err) from err
         if self._journal is not None:
             self._journal.flush()
 
     def _topic_of(self, publish: Callable[[bytes], None]) -> str:
         return next(name for name, output in self._outputs.items() if output.publish == publish)
-
-    def _blocked(self, topic: str, stamp: int, err: Exception) -> LockstepError:
-        """A publish that failed: a stop naming the topic, the readers not of the loop, and t_k.
-
-        A reader that does not take its samples fills a keep-all writer's history; such a reader is,
-        as a rule, one that is not of the loop.
-        """
-        name = self.node.resolve_topic_name(topic)
-        ours = {*self.consumers_of.get(topic, ()), 'recorder_node'}
-        readers = [f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in self.node.get_subscriptions_info_by_topic(
-            name)]
-        others = [r for r in readers if r.rsplit('/', 1)[-1] not in ours]
-        who = (f'a reader that is not of the loop: {", ".join(others)} (e.g. a viewer with keep-all reliable QoS '
-               'that does not keep up; a viewer subscribes best-effort or keep-last)' if others else
-               f'its readers: {", ".join(readers) or "none left"}')
-        t_k = stamp * 1e-9
-        return LockstepError('blocked', f'{self.name}: cannot publish {name} at t_k = {t_k:.4f} s: the writer\'s '
-                             f'history is full because a reader does not take its samples; {who} ({err})',
-                             topic=name, readers=others or readers, t_k=t_k)
 
     def _flush_while_idle(self, entry: _Input) -> tuple[float, ...] | None:
         """Publish gathered record-only samples in bursts, while the awaited input has not arrived.
@@ -313,7 +288,7 @@ class LockstepIO(NodeSession):
                 try:
                     publish(data)
                 except PUBLISH_ERROR as err:
-                    raise self._blocked(self._topic_of(publish), cdr.stamp_of(data), err) from err
+                    raise lockstep_wire.blocked(self, self._topic_of(publish), cdr.stamp_of(data), err) from err
             values = self._take(entry)
             if values is not None:
                 return values

@@ -17,6 +17,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from rths_common import cdr
+from rths_common.errors import LockstepError
 from rths_common.journal import RECORD
 from rths_common.planar import pose_to_fields, wrench_to_fields
 from rths_common.ros import PUBLISH_ERROR
@@ -73,7 +74,7 @@ def sender(io: LockstepIO, topic: Topic) -> Sender:
             try:
                 publish(data[head:])
             except PUBLISH_ERROR as err:
-                raise io._blocked(name, j * exchange_ns, err) from err
+                raise blocked(io, name, j * exchange_ns, err) from err
             append(data)
 
         return send_now_journaled
@@ -86,7 +87,7 @@ def sender(io: LockstepIO, topic: Topic) -> Sender:
             try:
                 publish(data)
             except PUBLISH_ERROR as err:
-                raise io._blocked(name, stamp, err) from err
+                raise blocked(io, name, stamp, err) from err
 
         return send_now
     pending = io._pending.append
@@ -103,6 +104,26 @@ def sender(io: LockstepIO, topic: Topic) -> Sender:
             pending((publish, data[head:]))
 
     return send_journaled
+
+
+def blocked(io: LockstepIO, topic: str, stamp: int, err: Exception) -> LockstepError:
+    """A publish that failed: a stop naming the topic, the readers not of the loop, and t_k.
+
+    A reader that does not take its samples fills a keep-all writer's history; such a reader is,
+    as a rule, one that is not of the loop.
+    """
+    name = io.node.resolve_topic_name(topic)
+    ours = {*io.consumers_of.get(topic, ()), 'recorder_node'}
+    readers = [f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in io.node.get_subscriptions_info_by_topic(
+        name)]
+    others = [r for r in readers if r.rsplit('/', 1)[-1] not in ours]
+    who = (f'a reader that is not of the loop: {", ".join(others)} (e.g. a viewer with keep-all reliable QoS '
+           'that does not keep up; a viewer subscribes best-effort or keep-last)' if others else
+           f'its readers: {", ".join(readers) or "none left"}')
+    t_k = stamp * 1e-9
+    return LockstepError('blocked', f'{io.name}: cannot publish {name} at t_k = {t_k:.4f} s: the writer\'s '
+                         f'history is full because a reader does not take its samples; {who} ({err})',
+                         topic=name, readers=others or readers, t_k=t_k)
 
 
 def receiver(io: LockstepIO, topic: Topic) -> Receiver:
