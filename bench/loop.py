@@ -7,11 +7,15 @@
    same CPU: placed by the scheduler (the headline figure), both processes on one CPU, and one
    on each CPU. For comparison also the plain rclpy hop: PoseStamped messages, a subscription
    callback and `rclpy.spin_once`, as a ROS user would write it.
-2. The npc scenario through the four node processes with its recording (`rths run`): wall
-   time per simulated step from the first sample to the last at the recorder (start-up and
-   teardown excluded; they are printed too).
-3. The same loop without a recorder (the four nodes placed and scheduled as `rths run` does,
-   `ros.wait_for_recorder` false), timed by num_node: what the recording costs per step.
+2. The npc scenario through the four node processes with its recording (`rths run`: each node
+   journals its outputs; a checkout before that had a recorder take the loop topics): wall time
+   per simulated step over the loop's window in the summary (the nodes' first sample to their
+   last, or a recorder's first message to its last; start-up and teardown excluded; they are
+   printed too), and the CPU seconds of the run's whole process tree (start-up, bag and teardown
+   included: getrusage of the reaped children).
+3. The same loop started without the launcher's watching (the four nodes placed and scheduled as
+   `rths run` does, `ros.wait_for_recorder` false), timed by num_node: what the launcher and any
+   recording cost per step.
 4. During both loops, how busy the CPUs were (/proc/stat, sampled every 20 ms): the CPU time the
    processes need per step, and the bound it puts on the step however they are scheduled, CPU time
    per step / number of CPUs. Where that bound is above 2 raw hops, no placement meets the target.
@@ -33,6 +37,7 @@ import argparse
 import contextlib
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -211,10 +216,13 @@ def loop(scenario: str, root: Path = ROOT) -> dict[str, float]:
                                stderr=subprocess.PIPE, text=True)
         processes = ProcessCpu(run.pid)
         processes.start()
+        reaped = resource.getrusage(resource.RUSAGE_CHILDREN)
         try:
             _, stderr = run.communicate(timeout=1800)
         finally:
             processes.stop()
+        tree = resource.getrusage(resource.RUSAGE_CHILDREN)  # rths and every process it started and reaped
+        tree_cpu_s = tree.ru_utime + tree.ru_stime - reaped.ru_utime - reaped.ru_stime
         if run.returncode:
             raise RuntimeError(f'rths run -s {scenario} failed ({run.returncode}): {stderr[-2000:]}')
         summary = json.loads((out / 'summary.json').read_text())
@@ -224,7 +232,7 @@ def loop(scenario: str, root: Path = ROOT) -> dict[str, float]:
     per_process = processes.between(first, last)
     return {'steps': steps, 'loop_s': summary['extra']['loop_wall_time_s'], 'run_s': summary['wall_time_s'],
             'simulated_s': steps * 1e-4, 'cpu_s': sum(v for v in summary['extra']['cpu_s'].values() if v),
-            'loop_from': first, 'loop_to': last,
+            'loop_from': first, 'loop_to': last, 'tree_cpu_s': tree_cpu_s,
             **{f'cpu {name}': cpu / steps * 1e6 for name, cpu in per_process.items()},
             **{f'timeline {phase}': at for phase, at in summary['extra']['timeline_s'].items()}}
 
@@ -294,6 +302,7 @@ def measure(round_trips: int, scenario: str, baseline: Path | None = None,
         figures['baseline_first'] = float(baseline_first)
         figures['baseline_step_us'] = before['loop_s'] / before['steps'] * 1e6
         figures |= {f'baseline {key}': value for key, value in before.items() if key.startswith('cpu ')}
+        figures['baseline_tree_cpu_s'] = before['tree_cpu_s']
     return figures
 
 
@@ -308,7 +317,8 @@ def report(f: dict[str, float], scenario: str) -> None:
     print(f'plain rclpy one-way hop (PoseStamped messages, callback, spin_once): median {plain:.1f} us')
     print(f'distributed {scenario} loop with recording: {f["steps"]:.0f} steps in {f["loop_s"]:.2f} s '
           f'= {step:.1f} us per step ({f["run_s"]:.2f} s with start-up and teardown); '
-          f'CPU of the five processes {f["cpu_s"]:.1f} s')
+          f'CPU of the nodes (and any recorder) {f["cpu_s"]:.1f} s; of the whole process tree '
+          f'{f["tree_cpu_s"]:.1f} s')
     phases = ', '.join(f'{key.removeprefix("timeline ")} {value:.2f} s' for key, value in f.items()
                        if key.startswith('timeline '))
     print(f'  the whole run, seconds from its start: {phases}')
@@ -331,9 +341,20 @@ def report(f: dict[str, float], scenario: str) -> None:
         print(f'the baseline checkout\'s loop with recording, {when}: {before:.1f} us per step = '
               f'{before / hop:.2f} raw hops; this one / baseline = {step / before:.3f}')
         print('  its CPU per step of each process: ' + process_cpu(f, 'baseline cpu '))
+        mine, theirs = all_cpu(f, 'cpu '), all_cpu(f, 'baseline cpu ')
+        print(f'CPU per step of every process over the loop: this one {mine:.1f} us = {mine / hop:.2f} raw hops, '
+              f'baseline {theirs:.1f} us = {theirs / hop:.2f} raw hops; this one / baseline = {mine / theirs:.3f}')
+        tree, tree_before = f['tree_cpu_s'], f['baseline_tree_cpu_s']
+        print(f'CPU of the whole run\'s process tree: this one {tree:.1f} s, baseline {tree_before:.1f} s; '
+              f'this one / baseline = {tree / tree_before:.3f}')
     print(f'real-time factor: loop {f["rtf_loop"]:.3f} (target >= 0.25: {verdict(f["rtf_loop"] >= 0.25)}), whole '
           f'run {f["rtf_run"]:.3f} with start-up, writing the bag and teardown ({verdict(f["rtf_run"] >= 0.25)}); '
           f'goal 1.0')
+
+
+def all_cpu(f: dict[str, float], prefix: str) -> float:
+    """The CPU per step of every process, of the figures whose keys start with ``prefix``."""
+    return sum(value for key, value in f.items() if key.startswith(prefix))
 
 
 def process_cpu(f: dict[str, float], prefix: str) -> str:
