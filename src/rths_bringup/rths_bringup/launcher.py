@@ -149,6 +149,7 @@ def launch_graph(params: Parameters, out: Path, *, scenario: str, storage: str, 
             graph.stop([MANAGER, LIVE, *graph.nodes])
             graph.stop([RECORDER], grace=10.0)
             graph.drain_events()
+            graph.loop_window = loop_window(graph, RECORDER in graph.children)
             if fault is not None and fault.node in graph.nodes:  # the recorder's final word, not its last progress
                 fault.last_t = graph.last_t(fault.node, dt)
             clean_shared_memory(graph.env)
@@ -278,8 +279,9 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
         # a node's work off the loop (a rig's ramps at its controller's pace) is life; a run whose every
         # node reported finished is never a stall, whatever its teardown takes
         if first_timeout is None and not all_finished and stall.stalled(graph.activity() + doings.count):
+            newest = {**(graph.journals.read()[1] if graph.journals is not None else {}), **graph.last}
             return Fault('graph', 'stalled', f'no message for {stall.limit:g} s and no node reported why; '
-                         f'the newest stamps: {graph.last}')
+                         f'the newest stamps: {newest}')
         if first_timeout is not None and (time.monotonic() - first_timeout > params.ros.timeout + 1.0
                                           or all(code is not None for code in ended.values())):
             return hung_node(graph, dt)
@@ -306,7 +308,6 @@ def _run(graph: Graph, params: Parameters, params_file: Path, namespace: str, st
             time.sleep(0.02)
         graph.drain_events()
         graph.mark('recorder_ended')
-    graph.loop_window = loop_window(graph, recorder is not None)
     report()
     return None
 
