@@ -2,8 +2,8 @@
 
 A node publishes each output and takes each input once per exchange. Bound as one closure each
 (the encoder with its struct, the publisher, the journal, the stamp discipline), a sample
-costs a few calls instead of a dozen lookups and calls: on a machine where the four nodes and
-the recorder share two CPUs, that CPU is the loop's step (docs/PERFORMANCE.md, "The distributed
+costs a few calls instead of a dozen lookups and calls: on a machine where the four nodes share
+two CPUs, that CPU is the loop's step (docs/PERFORMANCE.md, "The distributed
 loop"). The bytes are those of `rths_common.cdr.StampedLayout.encode` and
 `rths_common.journal.JournalWriter.add`, and every check of an input is
 `rths_common.lockstep_io.LockstepIO.receive`'s: a sample that is not the next one in order
@@ -17,6 +17,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from rths_common import cdr
+from rths_common.errors import LockstepError
 from rths_common.journal import RECORD
 from rths_common.planar import pose_to_fields, wrench_to_fields
 from rths_common.ros import PUBLISH_ERROR
@@ -57,9 +58,26 @@ def record_encoder(topic: Topic, frame: str, index: int) -> cdr.Encoder:
 
 
 def sender(io: LockstepIO, topic: Topic) -> Sender:
-    """The output's `LockstepIO.publish` as one closure: at once on a loop topic, gathered on a record-only one."""
+    """The output's `LockstepIO.publish` as one closure: at once on a loop topic, gathered on a record-only one.
+
+    Under the launcher (a journal) a loop topic's record is packed once: its message is what goes out.
+    """
     name, exchange_ns = topic.name, io.exchange_ns
     publish = io._outputs[name].publish
+    journal = io._journal
+    if name not in io._batched and journal is not None:
+        record = record_encoder(topic, io.params.ros.frame_id, journal.index[name])
+        append, head = journal.append, RECORD.size
+
+        def send_now_journaled(j: int, value: Values) -> None:
+            data = record(j * exchange_ns, value)
+            try:
+                publish(data[head:])
+            except PUBLISH_ERROR as err:
+                raise blocked(io, name, j * exchange_ns, err) from err
+            append(data)
+
+        return send_now_journaled
     if name not in io._batched:
         encode = io._encode[name]
 
@@ -69,11 +87,10 @@ def sender(io: LockstepIO, topic: Topic) -> Sender:
             try:
                 publish(data)
             except PUBLISH_ERROR as err:
-                raise io._blocked(name, stamp, err) from err
+                raise blocked(io, name, stamp, err) from err
 
         return send_now
     pending = io._pending.append
-    journal = io._journal
     if journal is None:
         encode = io._encode[name]
         return lambda j, value: pending((publish, encode(j * exchange_ns, value)))
@@ -87,6 +104,26 @@ def sender(io: LockstepIO, topic: Topic) -> Sender:
             pending((publish, data[head:]))
 
     return send_journaled
+
+
+def blocked(io: LockstepIO, topic: str, stamp: int, err: Exception) -> LockstepError:
+    """A publish that failed: a stop naming the topic, the readers not of the loop, and t_k.
+
+    A reader that does not take its samples fills a keep-all writer's history; such a reader is,
+    as a rule, one that is not of the loop.
+    """
+    name = io.node.resolve_topic_name(topic)
+    ours = {*io.consumers_of.get(topic, ()), 'recorder_node'}
+    readers = [f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in io.node.get_subscriptions_info_by_topic(
+        name)]
+    others = [r for r in readers if r.rsplit('/', 1)[-1] not in ours]
+    who = (f'a reader that is not of the loop: {", ".join(others)} (e.g. a viewer with keep-all reliable QoS '
+           'that does not keep up; a viewer subscribes best-effort or keep-last)' if others else
+           f'its readers: {", ".join(readers) or "none left"}')
+    t_k = stamp * 1e-9
+    return LockstepError('blocked', f'{io.name}: cannot publish {name} at t_k = {t_k:.4f} s: the writer\'s '
+                         f'history is full because a reader does not take its samples; {who} ({err})',
+                         topic=name, readers=others or readers, t_k=t_k)
 
 
 def receiver(io: LockstepIO, topic: Topic) -> Receiver:
