@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 from rths_common.params import DOFS
 from rths_engine.fast import FastRun
+from rths_study import reductions
 
 if TYPE_CHECKING:
     from rths_analysis.rundata import RunData
@@ -68,7 +69,7 @@ def _running_sums(c: Array, e: Array, last: int) -> Array:  # pragma: no cover -
 
 
 def warm() -> None:
-    """Load scipy's FFT and the compiled `_running_sums` (from numba's cache) into this process, once.
+    """Load scipy's FFT, the compiled `_running_sums` and `reductions` (from numba's cache) into this process, once.
 
     A sweep's pool calls it before it forks its workers, which then share both (each worker
     loading them itself took some 0.5 s of CPU); a worker started otherwise calls it first.
@@ -76,6 +77,7 @@ def warm() -> None:
     import scipy.fft  # noqa: F401, PLC0415 - scipy loads slowly: only where criteria are computed
 
     _running_sums(np.zeros(2), np.zeros(2), 0)
+    reductions.warm()
 
 
 def delays(command: Array, executed: Array, dt: float, window: float = DELAY_WINDOW_S) -> tuple[float, float]:
@@ -111,18 +113,16 @@ def correlation_delay(command: Array, executed: Array, dt: float, window: float 
     return delays(command, executed, dt, window)[0]
 
 
-def _nrms(error: Array, scale: float) -> float:
-    """The benchmark's normalised RMS in %: std(error)/std(signal)·100, ``scale`` = std(signal) (no offsets)."""
-    return 100.0 * float(np.std(error)) / scale if scale > 0 else math.nan
+def _normalised(value: float, scale: float) -> float:
+    """The benchmark's normalised RMS or peak in %, NaN for a still signal (both from `reductions.norms`).
 
-
-def _npeak(error: Array, scale: float) -> float:
-    """The benchmark's normalised peak in %: max|error| / max|signal − signal₀|·100, ``scale`` the latter."""
-    return 100.0 * float(np.max(np.abs(error))) / scale if scale > 0 else math.nan
+    An error's std (peak) over the signal's std (its excursion max|signal − signal₀|, ``scale``)·100.
+    """
+    return 100.0 * value / scale if scale > 0 else math.nan
 
 
 def _scales(signal: Array) -> tuple[float, float]:
-    """The denominators of `_nrms` and `_npeak` of a signal: std(signal), its excursion max|signal − signal₀|."""
+    """The denominators of J2–J9 (`_normalised`) of a signal: std(signal), its excursion max|signal − signal₀|."""
     return float(np.std(signal)), float(np.max(np.abs(signal - signal[0])))
 
 
@@ -202,22 +202,22 @@ def criteria(q_ip: Array, q_actual: Array, q_ref: Array, disc: Array, disc_ref: 
     q_ip, q_actual, q_ref, disc, disc_ref, beam, beam_ref = (np.ascontiguousarray(a[:n].T) for a in (
         q_ip, q_actual, q_ref, disc, disc_ref, beam, beam_ref))
     out: dict[str, float] = {}
+    numbers = reductions.norms(q_ip, q_actual, q_ref, disc, disc_ref, beam, beam_ref)  # one compiled pass
     for i, dof in enumerate(DOFS):
-        c, m, ref = q_ip[i], q_actual[i], q_ref[i]
+        c, m = q_ip[i], q_actual[i]
         (ref_std, ref_peak), (disc_std, disc_peak), (beam_std, beam_peak) = (s[i] for s in reference)
         j1, least_squares = delays(c, m, dt)
         out[f'J1_{dof}'], out[f'delay_ms_{dof}'] = 1e3 * j1, 1e3 * least_squares
-        track, c_std, c_peak = m - c, *_scales(c)
-        out[f'J2_{dof}'] = _nrms(track, c_std)
-        out[f'J3_{dof}'] = _npeak(track, c_peak)
-        against_ref = m - ref
-        out[f'J4_{dof}'] = _nrms(against_ref, ref_std)
-        out[f'J5_{dof}'] = _npeak(against_ref, ref_peak)
-        disc_error, beam_error = disc[i] - disc_ref[i], beam[i] - beam_ref[i]
-        out[f'J6_{dof}'] = _nrms(disc_error, disc_std)
-        out[f'J7_{dof}'] = _nrms(beam_error, beam_std)
-        out[f'J8_{dof}'] = _npeak(disc_error, disc_peak)
-        out[f'J9_{dof}'] = _npeak(beam_error, beam_peak)
+        c_std, c_peak, track_std, track_peak, against_std, against_peak, disc_error_std, disc_error_peak, \
+            beam_error_std, beam_error_peak = (float(v) for v in numbers[i])
+        out[f'J2_{dof}'] = _normalised(track_std, c_std)
+        out[f'J3_{dof}'] = _normalised(track_peak, c_peak)
+        out[f'J4_{dof}'] = _normalised(against_std, ref_std)
+        out[f'J5_{dof}'] = _normalised(against_peak, ref_peak)
+        out[f'J6_{dof}'] = _normalised(disc_error_std, disc_std)
+        out[f'J7_{dof}'] = _normalised(beam_error_std, beam_std)
+        out[f'J8_{dof}'] = _normalised(disc_error_peak, disc_peak)
+        out[f'J9_{dof}'] = _normalised(beam_error_peak, beam_peak)
         amplitude, phase, delay, _ = frequency_evaluation_index(c, m, dt)
         out[f'fei_amplitude_{dof}'], out[f'fei_phase_{dof}'], out[f'fei_delay_ms_{dof}'] = amplitude, phase, 1e3 * delay
     return out

@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from rths_analysis.analysis import backward_rate
 from rths_common.params import DOFS
 from rths_engine.fast import FastRun
+from rths_study import reductions
 from rths_study.benchmark import ReferenceScales
 
 Row = dict[str, Any]
@@ -58,22 +58,22 @@ def run_measures(run: FastRun, reference: FastRun, scales: ReferenceScales | Non
                 'reference_diverged': reference.diverged, 'samples': len(run.rows)}
     if run.stopped:  # on the rig: the supervisor held or aborted it, or a leg's stroke refused a command
         out['reason'] = run.stopped
-    disc, disc_ref = run.block('x_num')[:n].T, reference.block('x_num')[:n].T
-    q_ip, q_act = run.block('q_ip_x').T, run.block('q_ip_actual_x').T
-    q_ref, f_d = reference.block('q_ip_x')[:n].T, run.block('f_d_x').T
+    q_ref = reference.block('q_ip_x')[:n].T
     ref_scales = scales.kept('excursion_rms', n, _excursion_rms) if scales else [_excursion_rms(q) for q in q_ref]
-    for i, dof in enumerate(DOFS):  # rows of FastRun.signals: each DoF's signal contiguous
-        out[f'deviation_{dof}'] = float(np.max(np.abs(disc[i] - disc_ref[i]))) if n else math.nan
-        e_track, e_ref = q_ip[i] - q_act[i], q_ref[i] - q_act[i, :n]
-        rms_track, rms_ref = _rms(e_track), _rms(e_ref)
-        out[f'nrms_track_{dof}'] = _nrms(rms_track, _excursion_rms(q_ip[i]))
+    rows = np.array([run.names.index(name) for name in ('x_num', 'q_ip_x', 'q_ip_actual_x', 'f_d_x')]
+                    + [reference.names.index(name) for name in ('x_num', 'q_ip_x')], dtype=np.int64)
+    numbers = reductions.tracking(np.ascontiguousarray(run.signals), np.ascontiguousarray(reference.signals), rows,
+                                  n, t_x, DOFS.index('phi'))  # every DoF's numbers in one compiled pass
+    for i, dof in enumerate(DOFS):
+        deviation, rms_track, excursion, rms_ref, peak_track, peak_ref, energy = (float(v) for v in numbers[i])
+        out[f'deviation_{dof}'] = deviation
+        out[f'nrms_track_{dof}'] = _nrms(rms_track, excursion)
         out[f'nrms_ref_{dof}'] = _nrms(rms_ref, ref_scales[i])
-        out[f'peak_track_{dof}'] = _peak(e_track)
+        out[f'peak_track_{dof}'] = peak_track
         out[f'rms_track_{dof}'] = rms_track
-        out[f'peak_ref_{dof}'] = _peak(e_ref)
+        out[f'peak_ref_{dof}'] = peak_ref
         out[f'rms_ref_{dof}'] = rms_ref
-        z_ip = backward_rate(q_ip[i], t_x, angle=dof == 'phi')
-        out[f'npc_energy_{dof}'] = float(np.sum(f_d[i] * z_ip) * t_x)
+        out[f'npc_energy_{dof}'] = energy
     if reference.diverged:  # no reference to compare with: its measures say nothing
         out.update({k: math.nan for k in out if k.startswith(('deviation_', 'nrms_ref_', 'peak_ref_', 'rms_ref_'))})
     return out
