@@ -34,8 +34,8 @@ print(time.process_time() - start)
 
 SWEEP = """
 import json, multiprocessing, os, sys, tempfile, time
-root, overrides, grid = sys.argv[1], json.loads(sys.argv[2]), json.loads(sys.argv[3])
-sys.path[:0] = [f'{root}/src/{p}' for p in sys.argv[4:]]
+root, overrides, grid, criteria = sys.argv[1], json.loads(sys.argv[2]), json.loads(sys.argv[3]), sys.argv[4] == '1'
+sys.path[:0] = [f'{root}/src/{p}' for p in sys.argv[5:]]
 from pathlib import Path
 from rths_common import config
 from rths_engine.fast_rig import simulate_loop
@@ -51,7 +51,7 @@ fast = [time.perf_counter() - wall, time.process_time() - cpu]
 with tempfile.TemporaryDirectory() as folder:
     before = os.times()
     wall = time.perf_counter()
-    run_sweep(plan(params, grid, []), Path(folder), jobs=2, overwrite=True)
+    run_sweep(plan(params, grid, []), Path(folder), jobs=2, overwrite=True, **({} if criteria else {'criteria': False}))
     sweep = [time.perf_counter() - wall]
     while multiprocessing.active_children():  # the workers reaped: their CPU in os.times()
         time.sleep(0.01)
@@ -61,12 +61,15 @@ print(json.dumps([*fast, *sweep, len(cells) * params.run.t_stop]))
 """
 
 
-def sweep_seconds(root: Path, overrides: Sequence[str], grid: Sequence[str]) -> tuple[float, ...]:
+def sweep_seconds(root: Path, overrides: Sequence[str], grid: Sequence[str],
+                  criteria: bool = True) -> tuple[float, ...]:
     """The checkout ``root``'s fast engine over a sweep's cells in one process and the sweep on two
-    (`rths_study.sweep.run_sweep`, its pool started in the timing as by ``rths sweep``), each's wall and CPU
-    seconds (the sweep's: its parent's and workers'), and the simulated seconds."""
+    (`rths_study.sweep.run_sweep`, its pool started in the timing as by ``rths sweep``; ``criteria=False``
+    as ``--no-criteria``), each's wall and CPU seconds (the sweep's: its parent's and workers'), and the
+    simulated seconds."""
     done = subprocess.run([sys.executable, '-c', SWEEP, str(root), json.dumps(list(overrides)), json.dumps(list(grid)),
-                           *PACKAGES, 'rths_study'], cwd='/', check=True, capture_output=True, text=True, timeout=900)
+                           '1' if criteria else '0', *PACKAGES, 'rths_study'], cwd='/', check=True,
+                          capture_output=True, text=True, timeout=900)
     return tuple(float(v) for v in json.loads(done.stdout.splitlines()[-1]))
 
 

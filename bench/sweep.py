@@ -96,23 +96,29 @@ def main() -> None:
 def against_baseline(baseline: Path, overrides: list[str], grid: list[str], repeat: int) -> None:
     """This checkout's sweep and the baseline's, each in a process of its own, alternately: throughputs, ratios.
 
-    Besides the wall clock's ratio, the CPU's: twice the kernel's CPU per run against the sweep's
-    (parent and workers) per run, the ratio two otherwise idle CPUs would give, robust to the load.
+    With the J-criteria (``rths sweep``) and without (``--no-criteria``). Besides the wall clock's ratio,
+    the CPU's: twice the kernel's CPU per run against the sweep's (parent and workers) per run, the ratio
+    two otherwise idle CPUs would give, robust to the load; and the sweep's CPU per simulated second.
     """
     root = Path(__file__).resolve().parents[1]
-    print(f'\nthis checkout against {baseline}, alternately, {repeat} each (simulated s per wall s; CPU ms per run):')
-    seen: dict[str, list[tuple[float, float]]] = {'baseline': [], 'this': []}
+    runs = len(plan(config.resolve(config.config_dir(), 'npc', [], overrides)[0], grid, []).cells)
+    print(f'\nthis checkout against {baseline}, alternately, {repeat} each (simulated s per wall s; CPU per run):')
+    seen: dict[tuple[bool, str], list[tuple[float, float, float]]] = {}
     for _ in range(repeat):
-        for label, checkout in (('baseline', baseline), ('this', root)):
-            fast, fast_cpu, sweep, sweep_cpu, simulated = sweep_seconds(checkout, overrides, grid)
-            runs = len(plan(config.resolve(config.config_dir(), 'npc', [], overrides)[0], grid, []).cells)
-            seen[label].append((fast / sweep, 2 * fast_cpu / sweep_cpu))
-            print(f'  {label:8}  1 process {simulated / fast:6.1f}, sweep on 2 {simulated / sweep:6.1f} '
-                  f'({fast / sweep:.2f}x);  CPU per run: kernel {1e3 * fast_cpu / runs:5.1f} ms, sweep '
-                  f'{1e3 * sweep_cpu / runs:5.1f} ms ({2 * fast_cpu / sweep_cpu:.2f}x on 2 idle CPUs)  load {load()}')
-    for label, pairs in seen.items():
-        print(f'  {label:8}  median: the sweep against the kernel {statistics.median(w for w, _ in pairs):.2f}x '
-              f'by the wall clock, {statistics.median(c for _, c in pairs):.2f}x by CPU')
+        for criteria in (True, False):
+            for label, checkout in (('baseline', baseline), ('this', root)):
+                fast, fast_cpu, sweep, sweep_cpu, simulated = sweep_seconds(checkout, overrides, grid, criteria)
+                seen.setdefault((criteria, label), []).append((fast / sweep, 2 * fast_cpu / sweep_cpu,
+                                                               1e3 * sweep_cpu / simulated))
+                kind = 'criteria' if criteria else 'none    '
+                print(f'  {label:8} {kind}  1 process {simulated / fast:6.1f}, sweep on 2 {simulated / sweep:6.1f} '
+                      f'({fast / sweep:.2f}x);  CPU per run: kernel {1e3 * fast_cpu / runs:5.1f} ms, sweep '
+                      f'{1e3 * sweep_cpu / runs:5.1f} ms ({2 * fast_cpu / sweep_cpu:.2f}x on 2 idle CPUs) load {load()}')
+    for (criteria, label), seen_ in seen.items():
+        print(f'  {label:8} {"with" if criteria else "without":7} the criteria, median: the sweep against the kernel '
+              f'{statistics.median(w for w, _, _ in seen_):.2f}x by the wall clock, '
+              f'{statistics.median(c for _, c, _ in seen_):.2f}x by CPU; the sweep\'s CPU '
+              f'{statistics.median(s for _, _, s in seen_):.2f} ms per simulated s')
 
 
 def _timed(work: Callable[[], object]) -> float:

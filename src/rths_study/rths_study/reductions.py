@@ -111,7 +111,7 @@ def _block(t: Array, n: int) -> float:  # pragma: no cover - compiled
     res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
     for i in range(whole, n):
         res += t[i]
-    return res
+    return float(res)
 
 
 @numba.njit(cache=True, error_model='numpy')
@@ -151,7 +151,7 @@ def _pairwise(kind: int, a: Array, b: Array, s: float, n: int) -> float:  # prag
             done -= 1
             sums[done - 1] = sums[done - 1] + sums[done]
             depth -= 1
-    return 0.0 + sums[0]
+    return 0.0 + float(sums[0])
 
 
 @numba.njit(cache=True, error_model='numpy')
@@ -169,7 +169,7 @@ def peak(a: Array, b: Array, n: int) -> float:  # pragma: no cover - compiled
     for k in range(n):
         m = abs(a[k] - b[k])
         if math.isnan(m):
-            return m
+            return float(m)
         out = max(out, m)
     return out
 
@@ -183,7 +183,7 @@ def excursion(a: Array, n: int) -> float:  # pragma: no cover - compiled
     for k in range(n):
         m = abs(a[k] - first)
         if math.isnan(m):
-            return m
+            return float(m)
         out = max(out, m)
     return out
 

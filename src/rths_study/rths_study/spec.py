@@ -10,6 +10,7 @@ values, evenly or geometrically spaced). A Monte Carlo entry is ``normal(mean,sd
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -17,6 +18,7 @@ import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -69,10 +71,16 @@ class Cell:
         """A stable name for the cell: the hash of its overrides (a rerun finds it again)."""
         return hashlib.sha256(json.dumps(self.overrides).encode()).hexdigest()[:16]
 
+    @functools.cached_property
+    def flat(self) -> dict[str, Any]:
+        """``params.flat()``, once per cell: the sweep's process reads it for the reference key and the tables."""
+        return self.params.flat()
+
     def resolved(self) -> dict[str, object]:
         """Each varied parameter's full resolved value (a per-DoF key as its triple)."""
-        flat = self.params.flat()
-        return {split_key(k)[0]: flat[split_key(k)[0]] for k, _ in self.overrides}
+        values = (self.flat[split_key(k)[0]] for k, _ in self.overrides)
+        return {split_key(k)[0]: list(v) if isinstance(v, list) else v
+                for (k, _), v in zip(self.overrides, values, strict=True)}
 
 
 def split_key(key: str) -> tuple[str, int | None]:

@@ -11,6 +11,7 @@ share it (cells that differ only in what a reference never reads, as NPC's gains
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import importlib
 import json
@@ -53,11 +54,13 @@ Task = list[tuple[str, Parameters, str]]
 Progress = Callable[[int, int], None]
 
 
+@functools.cache
 def code_version() -> str:
     """A hash of the modules that compute a row: a journal of other code is not resumed.
 
     The compiled engine runs the physics packages' own functions, so every module of those
-    packages counts, with the study's measures.
+    packages counts, with the study's measures. Once per process (a study's sweeps share it):
+    the code a process runs is the code it imported.
     """
     digest = hashlib.sha256()
     for package in CODE_PACKAGES:
@@ -66,7 +69,7 @@ def code_version() -> str:
             digest.update(path.relative_to(folder).as_posix().encode())
             digest.update(path.read_bytes())
     folder = Path(__file__).parent
-    for name in ('measures.py', 'benchmark.py', 'sweep.py'):
+    for name in ('measures.py', 'benchmark.py', 'reductions.py', 'sweep.py'):
         digest.update((folder / name).read_bytes())
     return digest.hexdigest()[:16]
 
@@ -76,13 +79,15 @@ def reference_of(params: Parameters) -> Parameters:
     return with_overrides(params, **REFERENCE)
 
 
-def reference_key(params: Parameters) -> str:
+def reference_key(params: Parameters, flat: dict[str, Any] | None = None) -> str:
     """The same for the runs whose reference runs are the same: what the reference reads, hashed.
 
     Read off the run's own parameters, without making its reference's (a validation per cell in
     the sweep's process): every parameter a reference reads but `REFERENCE`'s, which it sets alike.
+    ``flat``: ``params.flat()`` if the caller has it (a `Cell`'s).
     """
-    read = {k: v for k, v in params.flat().items() if k not in REFERENCE and not k.startswith(UNREAD_BY_REFERENCE)}
+    values = params.flat() if flat is None else flat
+    read = {k: v for k, v in values.items() if k not in REFERENCE and not k.startswith(UNREAD_BY_REFERENCE)}
     return hashlib.sha256(json.dumps([read, REFERENCE], sort_keys=True).encode()).hexdigest()
 
 
@@ -126,7 +131,7 @@ def batches(cells: Iterable[Cell], size: int) -> list[Task]:
     """Cells grouped by their reference run, in batches of at most ``size``."""
     groups: dict[str, Task] = {}
     for cell in cells:
-        key = reference_key(cell.params)
+        key = reference_key(cell.params, cell.flat)
         groups.setdefault(key, []).append((cell.ident, cell.params, key))
     return [group[i:i + size] for group in groups.values() for i in range(0, len(group), size)]
 
