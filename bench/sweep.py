@@ -113,7 +113,7 @@ def against_baseline(baseline: Path, overrides: list[str], grid: list[str], repe
                 kind = 'criteria' if criteria else 'none    '
                 print(f'  {label:8} {kind}  1 process {simulated / fast:6.1f}, sweep on 2 {simulated / sweep:6.1f} '
                       f'({fast / sweep:.2f}x);  CPU per run: kernel {1e3 * fast_cpu / runs:5.1f} ms, sweep '
-                      f'{1e3 * sweep_cpu / runs:5.1f} ms ({2 * fast_cpu / sweep_cpu:.2f}x on 2 idle CPUs) load {load()}')
+                      f'{1e3 * sweep_cpu / runs:5.1f} ms ({2 * fast_cpu / sweep_cpu:.2f}x on 2 idle CPUs) {load()}')
     for (criteria, label), seen_ in seen.items():
         print(f'  {label:8} {"with" if criteria else "without":7} the criteria, median: the sweep against the kernel '
               f'{statistics.median(w for w, _, _ in seen_):.2f}x by the wall clock, '
