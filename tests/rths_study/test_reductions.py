@@ -35,19 +35,21 @@ def test_sums_norms_and_peaks_are_numpys_bit_for_bit():
     for n in LENGTHS:
         a, b, f = signals(n, rng), signals(n, rng), signals(n, rng)
         m = n // 2 + 1  # a prefix, as a run and a longer reference's
+        tree, prefix, work = reductions.plan(n), reductions.plan(m), np.empty(n)
         assert same(reductions.total(a), np.sum(a)), n
-        assert same(reductions.std(a, m), np.std(a[:m])), n
-        assert same(reductions.std_of_difference(a, b, m), np.std(a[:m] - b[:m])), n
-        assert same(reductions.rms(a, b, m), np.sqrt(np.mean(np.square(a[:m] - b[:m])))), n
-        assert same(reductions.rms_from(a, a[0], n), np.sqrt(np.mean(np.square(a - a[0])))), n
+        assert same(reductions.std(a, m, prefix, work), np.std(a[:m])), n
+        assert same(reductions.std_of_difference(a, b, m, prefix, work), np.std(a[:m] - b[:m])), n
+        assert same(reductions.rms(a, b, m, prefix, work), np.sqrt(np.mean(np.square(a[:m] - b[:m])))), n
+        assert same(reductions.rms_from(a, a[0], n, tree, work), np.sqrt(np.mean(np.square(a - a[0])))), n
         assert same(reductions.peak(a, b, m), np.max(np.abs(a[:m] - b[:m]))), n
         assert same(reductions.excursion(a, m), np.max(np.abs(a[:m] - a[0]))), n
-        for kind, angle in ((reductions.POWER, False), (reductions.POWER_WRAPPED, True)):
-            want = np.sum(f * backward_rate(a, 1e-4, angle=angle))
-            assert same(reductions._pairwise(kind, a, f, 1e-4, n), want), (n, angle)
+        for angle in (False, True):
+            want = np.sum(f * backward_rate(a, 1e-4, angle=angle)) * 1e-4
+            assert same(reductions.energy(a, f, 1e-4, angle, n, tree, work), want), (n, angle)
     empty = np.empty(0)
     assert reductions.total(empty) == 0.0 and math.isnan(reductions.peak(empty, empty, 0))
-    assert math.isnan(reductions.rms(empty, empty, 0)) and math.isnan(reductions.excursion(empty, 0))
+    assert math.isnan(reductions.rms(empty, empty, 0, reductions.plan(0), np.empty(1)))
+    assert math.isnan(reductions.excursion(empty, 0))
     with_nan = signals(500, rng)
     with_nan[321] = math.nan
     assert math.isnan(reductions.peak(with_nan, np.zeros(500), 500))  # numpy's maximum propagates a NaN

@@ -2,12 +2,12 @@
 
 A cell's measures (`rths_study.measures.run_measures`) and the J-criteria's norms and peaks
 (`rths_study.benchmark.criteria`) were some forty numpy operations over each DoF's 40 001
-exchanges, each a pass over memory writing an array for the next to read. Here each sum reads
-its signals once and computes its terms as it adds them: numpy sums a contiguous float64 array
-pairwise (blocks of 128 summed by eight accumulators, halves at multiples of eight); `_pairwise`
-is that sum, step for step, of the terms numpy's operations would have written (each term the
-same IEEE operations: no fused multiply-add), so every mean, RMS and standard deviation has
-numpy's bits, and a maximum has them in any order. The tests compare each with numpy's own.
+exchanges, each a pass over memory and a Python call. Here each DoF's are one compiled call:
+numpy sums a contiguous float64 array pairwise (blocks of 128 summed by eight accumulators,
+halves at multiples of eight); `_pairwise` is that sum, step for step, of the terms numpy's
+operations would have written (each term the same IEEE operations: no fused multiply-add), so
+every mean, RMS and standard deviation has numpy's bits, and a maximum has them in any order.
+The tests compare each with numpy's own.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def _wrapped(d: float) -> float:  # pragma: no cover - compiled
     return mod - np.pi
 
 
-@numba.njit(cache=True, error_model='numpy')
+@numba.njit(cache=True, error_model='numpy', inline='always')  # no call (nor reference counts) per leaf
 def _terms(kind: int, a: Array, b: Array, s: float, lo: int, n: int, out: Array) -> None:  # pragma: no cover
     """The n terms of a sum of ``kind`` (`SUM` …) from ``lo`` into ``out``: what numpy's array operations wrote.
 
@@ -88,18 +88,19 @@ def _terms(kind: int, a: Array, b: Array, s: float, lo: int, n: int, out: Array)
             out[k] = b[j] * (d / s)
 
 
-@numba.njit(cache=True, error_model='numpy')
-def _block(t: Array, n: int) -> float:  # pragma: no cover - compiled
-    """Σ t[:n], n ≤ `BLOCK`, as numpy adds it: one by one below eight, else eight running sums, then the rest."""
+@numba.njit(cache=True, error_model='numpy', inline='always')
+def _block(t: Array, lo: int, n: int) -> float:  # pragma: no cover - compiled
+    """Σ t[lo:lo+n], n ≤ `BLOCK`, as numpy adds it: one by one below eight, else eight running sums, then the rest."""
     if n < 8:
         res = 0.0
-        for i in range(n):
+        for i in range(lo, lo + n):
             res += t[i]
-        return res
-    r0, r1, r2, r3, r4, r5, r6, r7 = t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7]
+        return float(res)
+    r0, r1, r2, r3 = t[lo], t[lo + 1], t[lo + 2], t[lo + 3]
+    r4, r5, r6, r7 = t[lo + 4], t[lo + 5], t[lo + 6], t[lo + 7]
     whole = n - n % 8
     for j in range(1, whole // 8):
-        i = 8 * j
+        i = lo + 8 * j
         r0 += t[i]
         r1 += t[i + 1]
         r2 += t[i + 2]
@@ -109,55 +110,82 @@ def _block(t: Array, n: int) -> float:  # pragma: no cover - compiled
         r6 += t[i + 6]
         r7 += t[i + 7]
     res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    for i in range(whole, n):
+    for i in range(lo + whole, lo + n):
         res += t[i]
     return float(res)
 
 
-@numba.njit(cache=True, error_model='numpy')
-def _pairwise(kind: int, a: Array, b: Array, s: float, n: int) -> float:  # pragma: no cover - compiled
-    """Σ of the first n terms of ``kind`` as numpy's reduction adds them: from add's identity, 0, pairwise.
+Plan = tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64], int]
+"""numpy's pairwise tree of a length (`plan`): its leaves' starts and lengths, its post-order steps, their count."""
 
-    numpy/_core/src/umath/loops_utils.h.src's DOUBLE_pairwise_sum recurses: a part longer than `BLOCK`
-    is the sum of its halves (the first a multiple of eight long). The same tree, walked with a stack
-    of its own (numba's cache fails a recursive function), each leaf's terms made in a buffer of its own.
+
+@numba.njit(cache=True, error_model='numpy')
+def plan(n: int) -> Plan:  # pragma: no cover - compiled
+    """The tree numpy's DOUBLE_pairwise_sum (numpy/_core/src/umath/loops_utils.h.src) adds n values by.
+
+    numpy recurses: a part longer than `BLOCK` is the sum of its halves (the first a multiple of
+    eight long), a shorter one a leaf (`_block`). Walked once per length (numba's cache fails a
+    recursive function), as the leaves in order and the steps: 0 a leaf's sum, 1 the last two added.
     """
-    block = np.empty(BLOCK)
-    if n <= BLOCK:
-        _terms(kind, a, b, s, 0, n, block)
-        return 0.0 + _block(block, n)
-    starts, lengths, stages = np.empty(64, np.int64), np.empty(64, np.int64), np.empty(64, np.int64)
-    sums = np.empty(64)
-    starts[0], lengths[0], stages[0] = 0, n, 0
-    depth, done = 1, 0
+    size = 2 * (n // 64 + 2)
+    starts, lengths, steps = np.empty(size, np.int64), np.empty(size, np.int64), np.empty(2 * size, np.int64)
+    at, span, stage = np.empty(64, np.int64), np.empty(64, np.int64), np.empty(64, np.int64)
+    at[0], span[0], stage[0] = 0, n, 0
+    depth, leaves, count = 1, 0, 0
     while depth:
         top = depth - 1
-        start, length = starts[top], lengths[top]
+        start, length = at[top], span[top]
         if length <= BLOCK:
-            _terms(kind, a, b, s, start, length, block)
-            sums[done] = _block(block, length)
-            done += 1
-            depth -= 1
+            starts[leaves], lengths[leaves], steps[count] = start, length, 0
+            leaves, count, depth = leaves + 1, count + 1, depth - 1
             continue
         half = length // 2
         half -= half % 8
-        if stages[top] < 2:  # the first half, then the second
-            stages[top] += 1
-            first = stages[top] == 1
-            starts[depth] = start if first else start + half
-            lengths[depth], stages[depth] = half if first else length - half, 0
+        if stage[top] < 2:  # the first half, then the second
+            stage[top] += 1
+            first = stage[top] == 1
+            at[depth] = start if first else start + half
+            span[depth], stage[depth] = half if first else length - half, 0
             depth += 1
-        else:  # both halves summed: their sum, first + second
-            done -= 1
-            sums[done - 1] = sums[done - 1] + sums[done]
+        else:  # both halves summed: first + second
+            steps[count] = 1
+            count, depth = count + 1, depth - 1
+    return starts, lengths, steps, count
+
+
+@numba.njit(cache=True, error_model='numpy')
+def _planned(t: Array, tree: Plan) -> float:  # pragma: no cover - compiled
+    """Σ t by the tree `plan` made for its length: numpy's sum, from add's identity, 0."""
+    starts, lengths, steps, count = tree
+    sums = np.empty(64)
+    leaf, depth = 0, 0
+    for k in range(count):
+        if steps[k] == 0:
+            sums[depth] = _block(t, starts[leaf], lengths[leaf])
+            leaf, depth = leaf + 1, depth + 1
+        else:
             depth -= 1
+            sums[depth - 1] = sums[depth - 1] + sums[depth]
     return 0.0 + float(sums[0])
+
+
+@numba.njit(cache=True, error_model='numpy')
+def _pairwise(kind: int, a: Array, b: Array, s: float, n: int, tree: Plan,
+              work: Array) -> float:  # pragma: no cover - compiled
+    """Σ of the first n terms of ``kind`` (`SUM` …), ``tree`` n's `plan`, as numpy's reduction adds them.
+
+    The terms are written to ``work`` first (at least n long; one vectorised loop), then summed.
+    """
+    if kind == SUM:
+        return _planned(a, tree)
+    _terms(kind, a, b, s, 0, n, work)
+    return _planned(work, tree)
 
 
 @numba.njit(cache=True, error_model='numpy')
 def total(a: Array) -> float:  # pragma: no cover - compiled
     """``np.sum(a)`` of a contiguous float64 array."""
-    return _pairwise(SUM, a, a, 0.0, len(a))
+    return _pairwise(SUM, a, a, 0.0, len(a), plan(len(a)), a)
 
 
 @numba.njit(cache=True, error_model='numpy')
@@ -189,29 +217,36 @@ def excursion(a: Array, n: int) -> float:  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, error_model='numpy')
-def std(a: Array, n: int) -> float:  # pragma: no cover - compiled
-    """``np.std(a[:n])``: √(Σ(a − ā)²/n), ā = Σa/n, each sum pairwise (numpy's _var)."""
-    mean = _pairwise(SUM, a, a, 0.0, n) / n
-    return math.sqrt(_pairwise(SQUARED_FROM, a, a, mean, n) / n)
+def std(a: Array, n: int, tree: Plan, work: Array) -> float:  # pragma: no cover - compiled
+    """``np.std(a[:n])``: √(Σ(a − ā)²/n), ā = Σa/n, each sum pairwise (numpy's _var); ``tree`` n's `plan`."""
+    mean = _pairwise(SUM, a, a, 0.0, n, tree, work) / n
+    return math.sqrt(_pairwise(SQUARED_FROM, a, a, mean, n, tree, work) / n)
 
 
 @numba.njit(cache=True, error_model='numpy')
-def std_of_difference(a: Array, b: Array, n: int) -> float:  # pragma: no cover - compiled
-    """``np.std(a[:n] − b[:n])``, without the difference's array."""
-    mean = _pairwise(DIFFERENCE, a, b, 0.0, n) / n
-    return math.sqrt(_pairwise(DIFFERENCE_SQUARED_FROM, a, b, mean, n) / n)
+def std_of_difference(a: Array, b: Array, n: int, tree: Plan, work: Array) -> float:  # pragma: no cover - compiled
+    """``np.std(a[:n] − b[:n])``."""
+    mean = _pairwise(DIFFERENCE, a, b, 0.0, n, tree, work) / n
+    return math.sqrt(_pairwise(DIFFERENCE_SQUARED_FROM, a, b, mean, n, tree, work) / n)
 
 
 @numba.njit(cache=True, error_model='numpy')
-def rms(a: Array, b: Array, n: int) -> float:  # pragma: no cover - compiled
+def rms(a: Array, b: Array, n: int, tree: Plan, work: Array) -> float:  # pragma: no cover - compiled
     """``np.sqrt(np.mean(np.square(a[:n] − b[:n])))``, NaN for no samples."""
-    return math.sqrt(_pairwise(SQUARED_DIFFERENCE, a, b, 0.0, n) / n) if n else math.nan
+    return math.sqrt(_pairwise(SQUARED_DIFFERENCE, a, b, 0.0, n, tree, work) / n) if n else math.nan
 
 
 @numba.njit(cache=True, error_model='numpy')
-def rms_from(a: Array, s: float, n: int) -> float:  # pragma: no cover - compiled
+def rms_from(a: Array, s: float, n: int, tree: Plan, work: Array) -> float:  # pragma: no cover - compiled
     """``np.sqrt(np.mean(np.square(a[:n] − s)))``, NaN for no samples."""
-    return math.sqrt(_pairwise(SQUARED_FROM, a, a, s, n) / n) if n else math.nan
+    return math.sqrt(_pairwise(SQUARED_FROM, a, a, s, n, tree, work) / n) if n else math.nan
+
+
+@numba.njit(cache=True, error_model='numpy')
+def energy(q: Array, f: Array, t_x: float, wrapped: bool, n: int, tree: Plan,
+           work: Array) -> float:  # pragma: no cover - compiled
+    """``np.sum(f * backward_rate(q, t_x, wrapped)) * t_x`` over n (`rths_analysis.analysis.backward_rate`)."""
+    return _pairwise(POWER_WRAPPED if wrapped else POWER, q, f, t_x, n, tree, work) * t_x
 
 
 @numba.njit(cache=True, error_model='numpy')
@@ -227,13 +262,14 @@ def tracking(run: Array, reference: Array, rows: npt.NDArray[np.int64], n: int, 
     n_run = run.shape[1]
     disc, q_ip, q_act, f_d, disc_ref, q_ref = rows
     out = np.empty((3, len(TRACKING)))
+    tree_run, tree, work = plan(n_run), plan(n), np.empty(max(n_run, 1))
     for i in range(3):
         c, m, r = run[q_ip + i], run[q_act + i], reference[q_ref + i]
         out[i, 0] = peak(run[disc + i], reference[disc_ref + i], n)
-        out[i, 1], out[i, 4] = rms(c, m, n_run), peak(c, m, n_run)
-        out[i, 2] = rms_from(c, c[0], n_run) if n_run else math.nan
-        out[i, 3], out[i, 5] = rms(r, m, n), peak(r, m, n)
-        out[i, 6] = _pairwise(POWER_WRAPPED if i == angle else POWER, c, run[f_d + i], t_x, n_run) * t_x
+        out[i, 1], out[i, 4] = rms(c, m, n_run, tree_run, work), peak(c, m, n_run)
+        out[i, 2] = rms_from(c, c[0], n_run, tree_run, work) if n_run else math.nan
+        out[i, 3], out[i, 5] = rms(r, m, n, tree, work), peak(r, m, n)
+        out[i, 6] = energy(c, run[f_d + i], t_x, i == angle, n_run, tree_run, work)
     return out
 
 
@@ -247,10 +283,11 @@ def norms(c: Array, m: Array, ref: Array, disc: Array, disc_ref: Array, beam: Ar
     """
     n = c.shape[1]
     out = np.empty((3, len(NORMS)))
+    tree, work = plan(n), np.empty(max(n, 1))
     for i in range(3):
-        out[i, 0], out[i, 1] = std(c[i], n), excursion(c[i], n)
+        out[i, 0], out[i, 1] = std(c[i], n, tree, work), excursion(c[i], n)
         for j, (a, b) in enumerate(((m, c), (m, ref), (disc, disc_ref), (beam, beam_ref))):
-            out[i, 2 + 2 * j], out[i, 3 + 2 * j] = std_of_difference(a[i], b[i], n), peak(a[i], b[i], n)
+            out[i, 2 + 2 * j], out[i, 3 + 2 * j] = std_of_difference(a[i], b[i], n, tree, work), peak(a[i], b[i], n)
     return out
 
 
