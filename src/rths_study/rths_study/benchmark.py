@@ -68,16 +68,18 @@ def _running_sums(c: Array, e: Array, last: int) -> Array:  # pragma: no cover -
     return out
 
 
-def warm() -> None:
-    """Load scipy's FFT, the compiled `_running_sums` and `reductions` (from numba's cache) into this process, once.
+def warm(criteria: bool = True) -> None:
+    """Load `reductions` and (``criteria``) scipy's FFT and the compiled `_running_sums` into this process, once.
 
-    A sweep's pool calls it before it forks its workers, which then share both (each worker
-    loading them itself took some 0.5 s of CPU); a worker started otherwise calls it first.
+    A sweep's pool calls it before it forks its workers, which then share them (each worker
+    loading them itself took some 0.5 s of CPU); a worker started otherwise calls it first. A
+    sweep without the criteria does not load scipy (0.27 s of CPU, 8 ms a cell of a 32-cell sweep).
     """
-    import scipy.fft  # noqa: F401, PLC0415 - scipy loads slowly: only where criteria are computed
+    reductions.warm(criteria)
+    if criteria:
+        import scipy.fft  # noqa: F401, PLC0415 - scipy loads slowly: only where criteria are computed
 
-    _running_sums(np.zeros(2), np.zeros(2), 0)
-    reductions.warm()
+        _running_sums(np.zeros(2), np.zeros(2), 0)
 
 
 def delays(command: Array, executed: Array, dt: float, window: float = DELAY_WINDOW_S) -> tuple[float, float]:

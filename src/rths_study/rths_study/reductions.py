@@ -291,8 +291,9 @@ def norms(c: Array, m: Array, ref: Array, disc: Array, disc_ref: Array, beam: Ar
     return out
 
 
-def warm() -> None:
-    """Load `tracking` and `norms` from numba's cache (once, before a sweep's pool forks its workers)."""
+def warm(criteria: bool = True) -> None:
+    """Load `tracking` and (``criteria``) `norms` from numba's cache (~8 ms each), before a pool forks its workers."""
     rows = np.zeros((3, 2))
     tracking(rows, rows, np.zeros(6, dtype=np.int64), 2, 1.0, 2)
-    norms(rows, rows, rows, rows, rows, rows, rows)
+    if criteria:
+        norms(rows, rows, rows, rows, rows, rows, rows)

@@ -299,10 +299,11 @@ class Runner:
             return self._dask_client().submit(fn, *args, pure=False)
         return self._local_pool().submit(fn, *args)
 
-    def _local_pool(self) -> ProcessPoolExecutor:
+    def _local_pool(self, criteria: bool = True) -> ProcessPoolExecutor:
+        """The local processes, started by the first sweep: without its criteria, they do not load scipy."""
         if self._pool is None:
-            warm()  # once here, not in every worker: forked, they share it
-            self._pool = ProcessPoolExecutor(max_workers=self.jobs, initializer=warm)
+            warm(criteria)  # once here, not in every worker: forked, they share it
+            self._pool = ProcessPoolExecutor(max_workers=self.jobs, initializer=functools.partial(warm, criteria))
         return self._pool
 
     def _dask_client(self) -> Any:  # noqa: ANN401 - distributed.Client, loaded only for a cluster
@@ -317,7 +318,7 @@ class Runner:
         return self._dask(tasks, criteria) if self.cluster else self._local(tasks, criteria)
 
     def _local(self, tasks: list[Task], criteria: bool) -> Stream:
-        pool = self._local_pool()
+        pool = self._local_pool(criteria)
         pending: dict[Future[list[Row]], int] = {pool.submit(run_task, t, criteria): len(t) for t in tasks}
         try:
             while pending:
