@@ -7,7 +7,7 @@ from click.testing import CliRunner
 
 from rths_bringup.cli_study import sweep
 from rths_study.errors import SweepSpecError
-from rths_study.spec import parse_grid, plan
+from rths_study.spec import flat_of, parse_grid, plan
 from tests.support import CONFIG, scenario
 
 
@@ -33,6 +33,15 @@ def test_several_grids_make_a_product_and_a_dof_key_changes_one_dof():
     assert last.npc.g_p == (800.0, 200.0, 800.0) and last.run.exchange_every == 4
     assert p.cells[-1].resolved() == {'npc.g_p': [800.0, 200.0, 800.0], 'run.exchange_every': 4}
     assert len({c.ident for c in p.cells}) == 6
+
+
+def test_a_cells_flat_parameters_are_parameters_flat_in_order():
+    """The sweep's process reads each cell's flat parameters (reference key, tables) once, by a faster route."""
+    for base in (scenario('npc'), scenario('no_npc', 'run.rig=stewart', 'stewart.servo=cascade')):
+        p = plan(base, ['npc.g_p.y=100,200', 'transfer.delay=[0,1,0],[0,2,0]', 'contact.k_y=5e5'], [])
+        for cell in p.cells:
+            assert list(cell.flat.items()) == list(cell.params.flat().items())
+            assert list(flat_of(cell.params).items()) == list(cell.params.flat().items())
 
 
 def test_monte_carlo_draws_are_seeded():

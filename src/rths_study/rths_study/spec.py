@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from rths_common.errors import ParameterError
+from rths_common.fields import key_of
 from rths_common.paramfiles import parse_value, with_overrides
 from rths_common.params import DOFS, SCHEMA, Parameters
 from rths_study.errors import SweepSpecError
@@ -74,13 +75,39 @@ class Cell:
     @functools.cached_property
     def flat(self) -> dict[str, Any]:
         """``params.flat()``, once per cell: the sweep's process reads it for the reference key and the tables."""
-        return self.params.flat()
+        return flat_of(self.params)
 
     def resolved(self) -> dict[str, object]:
         """Each varied parameter's full resolved value (a per-DoF key as its triple)."""
         values = (self.flat[split_key(k)[0]] for k, _ in self.overrides)
         return {split_key(k)[0]: list(v) if isinstance(v, list) else v
                 for (k, _), v in zip(self.overrides, values, strict=True)}
+
+
+_SECTIONS = tuple(f.name for f in dataclasses.fields(Parameters))
+_layouts: dict[tuple[type, ...], tuple[tuple[str, str, str], ...]] = {}
+"""Per the sections' classes: each field's section, name and dotted key, in schema order (as `Parameters.flat`)."""
+
+
+def flat_of(params: Parameters) -> dict[str, Any]:
+    """``params.flat()``, the same dict in the same order, its field names and keys looked up once per process.
+
+    `Parameters.flat` resolves each section's fields and keys on every call (0.4 ms; a sweep's
+    process makes one per cell).
+    """
+    groups = tuple(getattr(params, name) for name in _SECTIONS)
+    classes = tuple(type(g) for g in groups)
+    layout = _layouts.get(classes)
+    if layout is None:
+        layout = _layouts[classes] = tuple((section, f.name, f'{section}.{key_of(f)}')
+                                           for section, g in zip(_SECTIONS, groups, strict=True)
+                                           for f in dataclasses.fields(g))
+    by_name = dict(zip(_SECTIONS, groups, strict=True))
+    out: dict[str, Any] = {}
+    for section, name, key in layout:
+        value = getattr(by_name[section], name)
+        out[key] = list(value) if isinstance(value, tuple) else value
+    return out
 
 
 def split_key(key: str) -> tuple[str, int | None]:
