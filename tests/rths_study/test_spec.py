@@ -35,6 +35,19 @@ def test_several_grids_make_a_product_and_a_dof_key_changes_one_dof():
     assert len({c.ident for c in p.cells}) == 6
 
 
+def test_a_plans_cells_are_the_base_with_their_overrides():
+    """The plan parses each grid value once and reads the base's flat parameters once: the same parameters."""
+    from rths_common.paramfiles import with_overrides
+
+    base = scenario('npc', 'run.t_stop=0.2')
+    p = plan(base, ['npc.g_p=100,200', 'transfer.delay=[0,1,0],[0,2,0]', 'compensation.method=none,lead'],
+             ['transfer.f_n=normal(10,1)'], seed=2, runs=3)
+    assert len(p.cells) == 24
+    for cell in p.cells:
+        assert cell.params == with_overrides(base, **dict(cell.overrides))
+    assert p.cells[0].params.transfer.delay == (0, 1, 0) and p.cells[-1].params.transfer.delay == (0, 2, 0)
+
+
 def test_a_cells_flat_parameters_are_parameters_flat_in_order():
     """The sweep's process reads each cell's flat parameters (reference key, tables) once, by a faster route."""
     for base in (scenario('npc'), scenario('no_npc', 'run.rig=stewart', 'stewart.servo=cascade')):

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from rths_common import from_flat
 from rths_common.errors import ParameterError
 from rths_common.fields import key_of
 from rths_common.paramfiles import parse_value, with_overrides
@@ -239,20 +240,40 @@ def parse_perturb(text: str, base: Parameters) -> tuple[Distribution | None, lis
     return (Distribution(key, kind, a, b) if not problems else None), problems
 
 
-def _apply(base: Parameters, overrides: tuple[tuple[str, str], ...]) -> Parameters:
-    """``base`` with the overrides, a per-DoF key changing only its DoF; ParameterError if refused."""
-    flat = base.flat()
+@functools.lru_cache(maxsize=4096)
+def _parsed(text: str) -> object:
+    """`parse_value` of a grid's value, once per text (a value of an axis recurs in every cell of the others)."""
+    return parse_value(text)
+
+
+def _value(text: str) -> object:
+    """`_parsed`, a list as a copy of its own (a caller changes one DoF)."""
+    value = _parsed(text)
+    return list(value) if isinstance(value, list) else value
+
+
+def _apply(base: Parameters, overrides: tuple[tuple[str, str], ...],
+           flat: dict[str, Any] | None = None) -> Parameters:
+    """``base`` with the overrides, a per-DoF key changing only its DoF; ParameterError if refused.
+
+    ``with_overrides(base, **changes)``, the base's flat parameters (``flat``: a plan's, once) and each
+    value's parse shared by the cells.
+    """
+    flat = flat_of(base) if flat is None else flat
     changes: dict[str, str] = {}
     for key, value in overrides:
         name, dof = split_key(key)
         if dof is None:
             changes[name] = value
             continue
-        current = parse_value(changes[name]) if name in changes else list(flat[name])
+        current = _value(changes[name]) if name in changes else list(flat[name])
         current = current if isinstance(current, list) else [current] * len(DOFS)
-        current[dof] = parse_value(value)
+        current[dof] = _value(value)
         changes[name] = json.dumps(current)
-    return with_overrides(base, **changes)
+    merged = {k: list(v) if isinstance(v, list) else v for k, v in flat.items()}  # the plan's own, untouched
+    for name, text in changes.items():  # as rths_common.paramfiles.merge_overrides
+        merged[name] = _value(text)
+    return from_flat(merged)
 
 
 @dataclass(frozen=True)
@@ -303,12 +324,13 @@ def plan(base: Parameters, grids: list[str], perturbs: list[str], seed: int = 0,
     draws = {d.key: d.sample(rng, runs) for d in dists}
     cells: list[Cell] = []
     refused: dict[str, str] = {}
+    base_flat = flat_of(base)
     for combo in itertools.product(*(a.values for a in axes)):
         for r in range(runs):
             overrides = tuple(zip((a.key for a in axes), combo, strict=True)) + tuple(
                 (d.key, repr(draws[d.key][r])) for d in dists)
             try:
-                cells.append(Cell(len(cells), overrides, _apply(base, overrides)))
+                cells.append(Cell(len(cells), overrides, _apply(base, overrides, base_flat)))
             except ParameterError as err:
                 for problem in err.problems:
                     refused.setdefault(problem, ', '.join(f'{k}={v}' for k, v in overrides))
@@ -325,10 +347,11 @@ def derived(p: Plan, derive: Callable[[Parameters], dict[str, str]]) -> Plan:
     """
     cells: list[Cell] = []
     refused: dict[str, str] = {}
+    base_flat = flat_of(p.base)
     for cell in p.cells:
         overrides = cell.overrides + tuple(derive(cell.params).items())
         try:
-            cells.append(Cell(cell.index, overrides, _apply(p.base, overrides)))
+            cells.append(Cell(cell.index, overrides, _apply(p.base, overrides, base_flat)))
         except ParameterError as err:
             for problem in err.problems:
                 refused.setdefault(problem, ', '.join(f'{k}={v}' for k, v in overrides))
