@@ -55,7 +55,7 @@ def _wrapped(d: float) -> float:  # pragma: no cover - compiled
     return mod - np.pi
 
 
-@numba.njit(cache=True, error_model='numpy', inline='always')  # no call (nor reference counts) per leaf
+@numba.njit(cache=True, error_model='numpy')
 def _terms(kind: int, a: Array, b: Array, s: float, lo: int, n: int, out: Array) -> None:  # pragma: no cover
     """The n terms of a sum of ``kind`` (`SUM` …) from ``lo`` into ``out``: what numpy's array operations wrote.
 
