@@ -218,9 +218,10 @@ class RosParams:
                                 'positive')
     wait_for_recorder: bool = _p('', 'publishers also wait for a recorder to match before the first sample')
     record_batch: int = _p('samples', 'record-only topics (/clock, states, contact forces, NPC diagnostics) are '
-                           'published in batches of this many samples; 1 publishes each at once', 'positive')
-    live_every: int = _p('exchanges', 'under the launcher the nodes journal their record-only topics (every sample '
-                         'goes into the bag) and publish them live only every this many exchanges, for '
+                           'published in batches of this many samples (1 publishes each at once); under the '
+                           'launcher each node writes its journal every this many exchanges', 'positive')
+    live_every: int = _p('exchanges', 'under the launcher the nodes journal every output (every sample goes into '
+                         'the bag) and publish their record-only topics live only every this many exchanges, for '
                          'viewers', 'positive')
     pin_cpus: bool = _p('', 'with fewer CPUs than the loop has processes, the launcher keeps loop neighbours '
                         'on one CPU (rths_bringup.placement.cpu_placement); false leaves it to the scheduler')
