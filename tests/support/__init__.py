@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import itertools
 import subprocess
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+
+from rosbags.rosbag2 import Reader
 
 from rths_common import config
 from rths_common.params import Parameters
@@ -25,16 +28,31 @@ def scenario(name: str | None, *overrides: str) -> Parameters:
 
 
 def messages(path: Path) -> dict[str, list[bytes]]:
-    """Every serialised message of a bag (a run folder or its bag/ folder), per topic, in order.
+    """Every serialised message of a bag (a run folder or its bag/ folder), per topic, in time order (as rosbags'
+    Reader gives them).
 
-    Read by the bench's own reader (`rths_analysis.bag.read_raw`, a fifth of rosbags' CPU), which
-    tests/rths_analysis/test_bag_read.py holds to the record-by-record walk and test_bag.py to rosbags' reading.
+    Read by the bench's own reader (`rths_analysis.bag.read_raw`, a fifth of rosbags' CPU; held to the
+    record-by-record walk by tests/rths_analysis/test_bag_read.py), which gives them in the file's order: the
+    same where each topic's stamps never go back, as in a run's bag. A bag with a message out of time order
+    (a node that sent one) or a message without a stamp is read by rosbags' Reader.
     """
     from rths_analysis.bag import read_raw
+    from rths_common.cdr import stamp_of
 
     bag = path / 'bag' if (path / 'bag').is_dir() else path
     raws, _, _ = read_raw(bag, [], None)
-    return {topic: [bytes(raw) for raw in found] for topic, found in raws.items()}
+    out = {topic: [bytes(raw) for raw in found] for topic, found in raws.items()}
+    try:
+        in_order = all(all(a <= b for a, b in itertools.pairwise(map(stamp_of, found))) for found in out.values())
+    except Exception:  # noqa: BLE001 - not a stamped message: rosbags knows its type
+        in_order = False
+    if in_order:
+        return out
+    with Reader(bag) as reader:
+        out = {c.topic: [] for c in reader.connections}
+        for conn, _, raw in reader.messages():
+            out[conn.topic].append(bytes(raw))
+    return out
 
 
 @contextmanager

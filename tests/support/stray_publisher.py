@@ -25,7 +25,7 @@ if sys.argv[1] == '--hold':
     rclpy.shutdown()
     sys.exit(0)
 deadline = time.monotonic() + 10
-while publisher.get_subscription_count() < 3 and time.monotonic() < deadline:  # transfer_node, npc_node, recorder
+while publisher.get_subscription_count() < 2 and time.monotonic() < deadline:  # transfer_node, npc_node (no recorder)
     time.sleep(0.01)
 print('matched', publisher.get_subscription_count(), flush=True)
 for j in range(int(sys.argv[1])):
