@@ -35,6 +35,7 @@ from rths_bringup.summary import Summary, summary_location
 from rths_common import config, jobs
 from rths_common.errors import ParameterError, WriteError
 from rths_common.params import Parameters
+from rths_common.parent import end_with_parent
 from rths_common.stable_step import warnings as step_warnings
 from rths_safety.inert import inert_limits
 
@@ -159,6 +160,7 @@ _SILENT: list[bool] = []
 
 
 def _worker_started(stop: StopEvent, niceness: int, silent: bool) -> None:
+    end_with_parent()  # a command killed outright (SIGKILL) takes its runs with it
     _STOP_ASKED.append(stop)
     _SILENT.append(silent)
     if niceness:

@@ -29,6 +29,7 @@ from rths_analysis.platform_study import LegSpeeds
 from rths_analysis.rundata import RunData
 from rths_bringup.aside import NICENESS
 from rths_common.params import Parameters
+from rths_common.parent import end_with_parent
 
 WORKERS = 2
 """Processes reading runs and drawing figures (the machine's two CPUs once the runs have ended)."""
@@ -45,14 +46,16 @@ def _lowered(niceness: int) -> None:
 
 
 def _steady(niceness: int) -> None:
-    """A helper's start: a Ctrl-C at the terminal is the parent's to act on, so that a bag being written is whole."""
+    """A helper's start: a Ctrl-C is the parent's to act on (a bag being written stays whole); a kill ends it too."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    end_with_parent()
     _lowered(niceness)
 
 
 def _apart(niceness: int) -> None:
-    """The section's start: a process group of its own with the processes it starts, which `cancel` stops at once."""
+    """The section's start: a process group of its own with its processes, which `cancel` (or a kill) ends at once."""
     os.setpgid(0, 0)
+    end_with_parent(group=True)
     _lowered(niceness)
 
 

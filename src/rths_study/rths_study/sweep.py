@@ -29,6 +29,7 @@ from rths_common.errors import RthsError
 from rths_common.jobs import partial_name
 from rths_common.paramfiles import with_overrides
 from rths_common.params import Parameters
+from rths_common.parent import end_with_parent
 from rths_engine.fast import FastRun
 from rths_engine.fast_rig import simulate_loop as simulate
 from rths_exp.errors import EquilibriumError
@@ -105,6 +106,12 @@ def _reference(key: str, params: Parameters) -> tuple[FastRun, ReferenceScales]:
     while len(_references) > KEPT_REFERENCES:
         _references.popitem(last=False)
     return reference
+
+
+def _worker_started(criteria: bool) -> None:
+    """A pool worker's start: it ends with the sweep, however that ends (a SIGKILL too), and loads what it computes."""
+    end_with_parent()
+    warm(criteria)
 
 
 def run_task(task: Task, criteria: bool = True) -> list[Row]:
@@ -303,7 +310,8 @@ class Runner:
         """The local processes, started by the first sweep: without its criteria, they do not load scipy."""
         if self._pool is None:
             warm(criteria)  # once here, not in every worker: forked, they share it
-            self._pool = ProcessPoolExecutor(max_workers=self.jobs, initializer=functools.partial(warm, criteria))
+            self._pool = ProcessPoolExecutor(max_workers=self.jobs,
+                                             initializer=functools.partial(_worker_started, criteria))
         return self._pool
 
     def _dask_client(self) -> Any:  # noqa: ANN401 - distributed.Client, loaded only for a cluster
