@@ -406,7 +406,7 @@ def test_ctrl_c_stops_every_process_and_keeps_the_bag(tmp_path, short_reference,
     assert summary['reason'].startswith('stopped by SIGINT after ')
     counts = assert_prefix_of_reference(out, short_reference)
     assert min(counts.values()) == summary['samples'] > 500
-    assert summary['extra']['cpu_placement'] == placement
+    assert summary['extra']['cpu_placement'] == {n: cpu for n, cpu in placement.items() if n != 'recorder'}  # none ran
     assert not processes_of(out)
 
 

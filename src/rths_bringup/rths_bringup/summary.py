@@ -203,7 +203,9 @@ def graph_summary(params: Parameters, graph: Graph, fault: Fault | None, stopped
         params, engine='distributed', scenario=scenario, status=status, reason=reason, samples=samples,
         exchanges=exchanges, wall=wall, storage=storage, parameter_files=parameter_files, overrides=overrides,
         final_state=final, initial_state=initial,
-        extra={'domain_id': domain_id, 'cpu_placement': graph.placement, 'bag_written_by': graph.bag_written_by,
+        extra={'domain_id': domain_id,  # the CPU of each process that ran (no recorder without a replaced node)
+               'cpu_placement': {name: cpu for name, cpu in graph.placement.items() if name in graph.children},
+               'bag_written_by': graph.bag_written_by,
                'bag_write_s': (graph.recorder_done or {}).get('write_s'), 'timeline_s': graph.timeline,
                'messages_per_topic': graph.counts, **_loop_timing(graph, simulated),
                'cpu_s': {**{n: (r or {}).get('cpu_s') for n, r in statuses.items()},
