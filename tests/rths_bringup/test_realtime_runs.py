@@ -72,6 +72,8 @@ def test_a_real_time_run_that_keeps_its_deadlines_equals_the_engine(tmp_path, cl
     for node, setup in realtime['setup'].items():
         scheduling = setup['scheduling']
         assert scheduling['requested'] == 'fifo' and (scheduling['applied'] or scheduling['reason']), node
+        if scheduling['applied']:  # DDS's receive threads lifted with the loop's, none of the others
+            assert setup['threads']['applied'] >= 1 and setup['threads']['left'] >= 1, (node, setup['threads'])
         assert realtime['busy'][node]['count'] == 201, node
     assert len(realtime['slack_series']['t_s']) == len(realtime['slack_series']['slack_s']) == 199
 

@@ -158,7 +158,8 @@ def test_each_policy_asks_the_kernel_for_its_own_class_and_priority():
     for policy in ('fifo', 'rr', 'batch'):
         assert set_scheduling(policy, 42, setter=lambda pid, value, param: calls.append(
             (pid, value, param.sched_priority))).applied
-    assert calls == [(0, os.SCHED_FIFO, 42), (0, os.SCHED_RR, 42), (0, os.SCHED_BATCH, 0)]
+    reset = os.SCHED_RESET_ON_FORK  # a thread the lifted one starts later starts under SCHED_OTHER
+    assert calls == [(0, os.SCHED_FIFO | reset, 42), (0, os.SCHED_RR | reset, 42), (0, os.SCHED_BATCH, 0)]
     assert set_scheduling('default', 42, setter=refusing(errno.EPERM)).applied  # never asks
     with pytest.raises(ValueError, match='unknown scheduling policy'):
         set_scheduling('deadline', 1)
@@ -172,7 +173,7 @@ def test_the_policy_of_another_process(policy, name):
         result = set_scheduling(policy, 10, pid=child.pid)
         if result.applied:
             assert result.in_effect == name and result.reason is None
-            assert os.sched_getscheduler(child.pid) == getattr(os, name)
+            assert os.sched_getscheduler(child.pid) & ~os.SCHED_RESET_ON_FORK == getattr(os, name)
         else:
             assert policy == 'fifo' and result.reason and result.in_effect != name
     finally:
@@ -242,3 +243,47 @@ def test_the_pacer_judges_each_feedback_against_the_next_release():
     assert summary['feedback']['late'] == 3 and summary['feedback']['count'] == 7
     assert summary['wake']['count'] == 7
     json.dumps(summary)
+
+
+THREADS = """
+import ctypes, os, threading, time
+from rths_common.lockstep import LockstepNode
+from rths_common.params import RealtimeParams
+from rths_common.realtime import set_scheduling
+
+libc = ctypes.CDLL(None)
+ready, done, tids = threading.Barrier(3), threading.Event(), {}
+
+def named(name):
+    libc.prctl(15, name.encode(), 0, 0, 0)  # PR_SET_NAME: the name Fast DDS gives its threads
+    tids[name] = threading.get_native_id()
+    ready.wait()
+    done.wait()
+
+for name in ('dds.shm.7411', 'dds.asyn.0.0'):
+    threading.Thread(target=named, args=(name,), daemon=True).start()
+ready.wait()
+main = set_scheduling('fifo', 10)
+threads = LockstepNode._schedule_threads(RealtimeParams(enabled=True, late_limit=1, policy='fifo', priority=10,
+                                                         lock_memory=False, freeze_gc=False))
+later = threading.Thread(target=lambda: (tids.__setitem__('later', threading.get_native_id()), time.sleep(0.5)))
+later.start()  # started by the lifted main thread
+time.sleep(0.1)
+policy = {name: os.sched_getscheduler(tid) & ~os.SCHED_RESET_ON_FORK for name, tid in tids.items()}
+print(main.applied, threads, policy['dds.shm.7411'] == os.SCHED_FIFO, policy['dds.asyn.0.0'] == os.SCHED_OTHER,
+      policy['later'] == os.SCHED_OTHER)
+done.set()
+"""
+
+
+def test_a_real_time_node_lifts_only_dds_receivers_and_its_later_threads_start_unlifted():
+    """A DDS writer's thread spinning at the loop's priority once kept a node's own thread, and its SIGTERM
+    handler, from running: only the receive threads are lifted, and threads started later are not."""
+    done = subprocess.run([sys.executable, '-c', THREADS], capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    applied, rest = done.stdout.split(' ', 1)
+    if applied == 'True':  # FIFO permitted here
+        assert rest.split("} ", 1)[1].split() == ['True', 'True', 'True'], done.stdout
+        assert "'applied': 1," in rest and "'refused': 0," in rest, done.stdout
+    else:
+        assert 'left' in rest, done.stdout

@@ -118,15 +118,27 @@ class LockstepNode(LockstepIO):
 
     @staticmethod
     def _schedule_threads(rt: RealtimeParams) -> dict[str, int]:
-        """The policy for the process' other threads too (DDS's receivers): how many took it and how many not."""
-        took = refused = 0
+        """The policy for DDS's receive threads too, which wake the loop: how many took it, refused, were left.
+
+        Only those: a thread at the loop's priority that spins (DDS's asynchronous writer, once seen spinning
+        while a peer was stopped) keeps the loop's own thread from running on its CPU, and with it the handler
+        of SIGTERM, so that the node could not even be stopped.
+        """
+        took = refused = left = 0
         own = os.gettid() if hasattr(os, 'gettid') else -1
         for task in os.listdir('/proc/self/task'):
             if int(task) == own:
                 continue
+            try:
+                name = Path(f'/proc/self/task/{task}/comm').read_text().strip()
+            except OSError:  # the thread has ended
+                continue
+            if not realtime.DDS_RECEIVER.fullmatch(name):
+                left += 1
+                continue
             result = realtime.set_scheduling(rt.policy, rt.priority, pid=int(task))
             took, refused = took + result.applied, refused + (not result.applied)
-        return {'applied': took, 'refused': refused}
+        return {'applied': took, 'refused': refused, 'left': left}
 
     def _loop(self) -> None:
         block, last = self.block, self.exchanges - 1

@@ -14,6 +14,7 @@ import errno
 import gc
 import math
 import os
+import re
 import resource
 import time
 from array import array
@@ -33,6 +34,8 @@ CLOCK_MONOTONIC, TIMER_ABSTIME = 1, 1
 CAP_IPC_LOCK = 14
 SPIN_NS = 200_000
 """The sleep-then-spin fallback sleeps until this long before a deadline, then spins (ns)."""
+DDS_RECEIVER = re.compile(r'dds\.(?:shm|udp|tcp)\.\d+')
+"""Fast DDS's names of its receive threads (one per port, e.g. dds.shm.7411): the threads a real-time node lifts too."""
 BUSY_SUFFIX, FEEDBACK_SUFFIX = '.busy_ns', '.feedback_ns'
 """Under the launcher, in the status folder: each node's busy time per exchange and the master's feedback
 lateness per exchange from exchange 1 on (native int64, ns)."""
@@ -41,6 +44,7 @@ lateness per exchange from exchange 1 on (native int64, ns)."""
 def _policy_name(value: int) -> str:
     names = {os.SCHED_OTHER: 'SCHED_OTHER', os.SCHED_FIFO: 'SCHED_FIFO', os.SCHED_RR: 'SCHED_RR',
              os.SCHED_BATCH: 'SCHED_BATCH', os.SCHED_IDLE: 'SCHED_IDLE'}
+    value &= ~os.SCHED_RESET_ON_FORK
     return names.get(value, str(value))
 
 
@@ -76,13 +80,16 @@ def set_scheduling(policy: str, priority: int, pid: int = 0,
     """The process ``pid`` (0: this one) under ``policy`` ('fifo', 'rr', 'batch', 'default'); never raises.
 
     A refusal leaves the policy as it was, and the returned ``reason`` says why (EPERM, …).
-    ``setter`` is `os.sched_setscheduler`; tests inject a refusing one.
+    ``setter`` is `os.sched_setscheduler`; tests inject a refusing one. A real-time policy is set
+    with SCHED_RESET_ON_FORK: a thread the elevated one starts later (DDS's writers, an executor's)
+    starts under SCHED_OTHER, so that none of them can spin at the loop's priority.
     """
     if policy not in POLICIES:
         raise ValueError(f'unknown scheduling policy {policy!r}: one of {", ".join(POLICIES)}')
     if policy == 'default':
         return Scheduling(policy, priority, True, _policy_name(os.sched_getscheduler(pid)), None)
-    value = {'fifo': os.SCHED_FIFO, 'rr': os.SCHED_RR, 'batch': os.SCHED_BATCH}[policy]
+    value = {'fifo': os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, 'rr': os.SCHED_RR | os.SCHED_RESET_ON_FORK,
+             'batch': os.SCHED_BATCH}[policy]
     try:
         setter(pid, value, os.sched_param(priority if policy in ('fifo', 'rr') else 0))
     except OSError as err:
