@@ -6,7 +6,10 @@ measurements, each --repeat times, best run kept:
 
 - setpoints: planar command → mount → IK → stroke check (`Driver.setpoints`);
 - FK: Newton–Raphson of the measured legs from the last solution (`Kinematics.forward`);
-- transforms: planar pose, tared wrench chain S → IP → W, leg forces (the rest of `Driver.interpret`).
+- transforms: planar pose, tared wrench chain S → IP → W, leg forces (the rest of `Driver.interpret`);
+
+and the same two calls of the compiled driver (`rths_stewart.driver_compiled.CompiledDriver`, what
+stewart_driver runs).
 
 It also says what the rig's twin costs per sample (it is the rig's physics, not the driver's).
 
@@ -50,7 +53,7 @@ from rths_common.topics import IP_COMMAND
 from rths_engine.engine import Simulation
 from rths_stewart.backends.base import Measurement
 from rths_stewart.backends.sim import SimBackend
-from rths_stewart.rig import Driver, StewartRig
+from rths_stewart.rig import CompiledDriver, Driver, StewartRig
 
 TARGET_US, GOAL_US = 100.0, 30.0
 ROOT = Path(__file__).resolve().parents[1]
@@ -97,6 +100,21 @@ def time_driver(params: Parameters, measurements: list[Measurement],
         parts['transforms'].append((d - c) * 1e6)
         parts['total'].append((d - a) * 1e6)
     return parts
+
+
+def time_compiled(params: Parameters, measurements: list[Measurement],
+                  commands: list[tuple[float, float, float]]) -> list[float]:
+    """Per exchange µs of the compiled driver (`CompiledDriver`: setpoints, then FK and transforms), one pass."""
+    driver = CompiledDriver(params, commands[0])
+    driver.take_tare(measurements[0])
+    clock = time.perf_counter
+    total = []
+    for m, q in zip(measurements, commands, strict=True):
+        a = clock()
+        driver.setpoints(q)
+        driver.interpret(m)
+        total.append((clock() - a) * 1e6)
+    return total
 
 
 def loop_us(scenario: str, seconds: float, rig: bool) -> tuple[float, int]:
@@ -146,36 +164,47 @@ def whole_run(root: Path, scenario: str, rig: bool) -> dict[str, float]:
         wall = time.perf_counter() - start
         summary = json.loads((out / 'summary.json').read_text())
     assert summary['finished'], summary['reason']
-    cpu = summary['extra']['cpu_s']
+    cpu = {node: seconds for node, seconds in summary['extra']['cpu_s'].items() if seconds is not None}
     rig_cpu = cpu['stewart_driver'] if rig else cpu['transfer_node'] + cpu['exp_node']
     timeline = summary['extra']['timeline_s']
-    return {'wall': wall, 'loop': float(summary['extra']['loop_wall_time_s']),
-            'bag': timeline['bag_written'] - timeline['run_ended'], 'cpu': sum(cpu.values()), 'rig_cpu': rig_cpu}
+    return {'wall': wall, 'connected': timeline['connected'], 'loop': float(summary['extra']['loop_wall_time_s']),
+            'bag': timeline['bag_written'] - timeline['run_ended'], 'cpu': sum(cpu.values()), 'rig_cpu': rig_cpu,
+            'rig_us': rig_cpu / int(summary['exchanges']) * 1e6}
 
 
 def whole_runs(baseline: Path, scenario: str, rounds: int) -> None:
     """The platform's and the Cartesian run of the baseline and this checkout, alternately; medians and ratios."""
     runs: dict[tuple[str, bool], list[dict[str, float]]] = {}
+    print(f'load average at the start: {" ".join(Path("/proc/loadavg").read_text().split()[:3])}')
     for _ in range(rounds):
         for label, root in (('baseline', baseline), ('this', ROOT)):
             for rig in (True, False):
                 runs.setdefault((label, rig), []).append(whole_run(root, scenario, rig))
     print(f'whole runs of {scenario} (sim backend), median of {rounds}; s:')
-    print(f'{"checkout":<10}{"run":<12}{"wall":>8}{"loop":>8}{"bag":>8}{"CPU":>8}{"rig CPU":>9}')
+    print(f'{"checkout":<10}{"run":<12}{"wall":>8}{"connected":>10}{"loop":>8}{"bag":>8}{"CPU":>8}{"rig CPU":>9}'
+          f'{"µs/exch.":>10}')
     medians: dict[tuple[str, bool], dict[str, float]] = {}
     for (label, rig), values in runs.items():
         medians[label, rig] = m = {key: statistics.median(v[key] for v in values) for key in values[0]}
-        print(f'{label:<10}{"platform" if rig else "Cartesian":<12}{m["wall"]:8.1f}{m["loop"]:8.1f}{m["bag"]:8.1f}'
-              f'{m["cpu"]:8.1f}{m["rig_cpu"]:9.1f}')
-    print('  (loop: first sample to last; bag: written after the nodes ended; CPU: the nodes\' and the recorder\'s;')
-    print('   rig CPU: stewart_driver, for the Cartesian run transfer_node + exp_node, the two it stands for)')
+        print(f'{label:<10}{"platform" if rig else "Cartesian":<12}{m["wall"]:8.1f}{m["connected"]:10.2f}'
+              f'{m["loop"]:8.1f}{m["bag"]:8.1f}{m["cpu"]:8.1f}{m["rig_cpu"]:9.1f}{m["rig_us"]:10.1f}')
+    print('  (connected: the nodes up and connected, from the start; loop: first sample to last; bag: written after')
+    print('   the nodes ended; CPU: the nodes\' and the recorder\'s where measured; rig CPU: stewart_driver, for the')
+    print('   Cartesian run transfer_node + exp_node, the two it stands for; µs/exch.: rig CPU per exchange)')
+    print(f'load average at the end: {" ".join(Path("/proc/loadavg").read_text().split()[:3])}')
     for label in ('baseline', 'this'):
         platform, cartesian = medians[label, True], medians[label, False]
         print(f'{label}: the platform\'s run {platform["wall"] / cartesian["wall"]:.2f}x the Cartesian run\'s wall '
               f'time (loop {platform["loop"] / cartesian["loop"]:.2f}x)')
+    for label in ('baseline', 'this'):  # the least disturbed of each: other work on the machine only adds time
+        best_platform = min(v['wall'] for v in runs[label, True])
+        best_cartesian = min(v['wall'] for v in runs[label, False])
+        print(f'{label}, fastest of {rounds}: the platform\'s run {best_platform:.1f} s against {best_cartesian:.1f} s '
+              f'({best_platform / best_cartesian:.2f}x)')
     this, base = medians['this', True], medians['baseline', True]
     print(f'this against the baseline, the platform\'s run: wall {this["wall"] / base["wall"]:.2f}x, '
-          f'stewart_driver CPU {this["rig_cpu"] / base["rig_cpu"]:.2f}x')
+          f'stewart_driver CPU {this["rig_cpu"] / base["rig_cpu"]:.2f}x, connected {this["connected"]:.2f} s against '
+          f'{base["connected"]:.2f} s')
 
 
 def main() -> None:
@@ -209,7 +238,10 @@ def main() -> None:
     total = statistics.median(best['total'])
     print(f'total median {total:.1f} µs: {total / TARGET_US:.2f} of the {TARGET_US:g} µs target, '
           f'{total / GOAL_US:.2f} of the {GOAL_US:g} µs goal')
-    print(f"the rig's twin (sim backend, not the driver): {twin_us:.1f} µs per sample of ΔT")
+    compiled = min((time_compiled(params, measurements, commands) for _ in range(args.repeat)), key=statistics.median)
+    print(f'the compiled driver (what stewart_driver runs), total median {statistics.median(compiled):.1f} µs, '
+          f'{total / statistics.median(compiled):.1f}x faster than the objects in this run')
+    print(f"the rig's twin (sim backend, compiled; not the driver): {twin_us:.1f} µs per sample of ΔT")
     if not args.no_loop:
         loops(args.scenario, args.loop_seconds, args.round_trips)
 

@@ -367,6 +367,8 @@ class Sniffer:
         self.sock.bind((host.interface, 0))
         self.sock.settimeout(0.1)
         self.tcp_bytes = self.tls_records = self.udp = self.plain = 0
+        self.seen: list[str] = []
+        """The first plain RTPS segments and UDP datagrams: ports and their first bytes, for a failure's words."""
         self._done = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -391,11 +393,21 @@ class Sniffer:
             protocol, body = frame[23], frame[14 + header:]
             if protocol == 17:
                 self.udp += 1
+                self._keep('UDP', body, body[8:])
             elif protocol == 6:
                 payload = body[(body[12] >> 4) * 4:]
                 self.tcp_bytes += len(payload)
                 self.tls_records += payload.startswith(b'\x17\x03\x03')  # TLS 1.2/1.3 application data
-                self.plain += b'RTPS' in payload or b'RTCP' in payload
+                # a plain connection's every segment starts with Fast DDS's RTCP header (or RTPS): searching the
+                # ciphertext for the four letters instead finds them by chance (5 MB: some 0.2 % of runs)
+                if payload.startswith((b'RTCP', b'RTPS')):
+                    self.plain += 1
+                    self._keep('TCP', body, payload)
+
+    def _keep(self, kind: str, body: bytes, payload: bytes) -> None:
+        if len(self.seen) < 5:
+            ports = int.from_bytes(body[0:2], 'big'), int.from_bytes(body[2:4], 'big')
+            self.seen.append(f'{kind} {ports[0]} -> {ports[1]}: {payload[:24].hex()}')
 
 
 @pytest.mark.ros
@@ -411,7 +423,7 @@ def test_the_loop_over_tls_between_two_hosts_equals_the_engine_and_nothing_cross
     result = compare_bags(tmp_path / 'run' / 'bag', reference / 'bag')
     assert result.identical, result.differences
     assert wire.tcp_bytes > 300_000 and wire.tls_records > 1000  # the samples went over TLS
-    assert wire.plain == 0 and wire.udp == 0  # and nothing else: no RTPS in clear, no UDP at all
+    assert wire.plain == 0 and wire.udp == 0, wire.seen  # and nothing else: no RTPS in clear, no UDP at all
 
 
 @pytest.mark.ros

@@ -292,6 +292,7 @@ def test_a_plain_rclpy_driver_replaces_the_actuator_twin(tmp_path, short_referen
     summary = summary_of(out)
     assert summary['status'] == 'finished' and summary['samples'] == 10001
     assert summary['extra']['nodes']['transfer_node']['status'] is None  # it wrote no report: the bench's nodes do
+    assert summary['extra']['cpu_s']['recorder'] > 0  # a recorder ran, for the replaced node's topics
     result = compare_bags(out, short_reference)
     assert result.identical, result.differences
     assert not processes_of(out)
@@ -407,6 +408,7 @@ def test_ctrl_c_stops_every_process_and_keeps_the_bag(tmp_path, short_reference,
     counts = assert_prefix_of_reference(out, short_reference)
     assert min(counts.values()) == summary['samples'] > 500
     assert summary['extra']['cpu_placement'] == {n: cpu for n, cpu in placement.items() if n != 'recorder'}  # none ran
+    assert set(summary['extra']['cpu_s']) == set(NODES)
     assert not processes_of(out)
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 import random
 
+from rths_common.compiled import compiled
 from rths_common.norms import hypot
-from rths_engine.compiled import compiled
 
 EDGES = (0.0, -0.0, 5e-324, 1e-310, 2.2250738585072014e-308, 1e-300, 0.5, 1.0, 3.0, 4.0, 1e300, 1.7e308,
          math.inf, -math.inf, math.nan)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
 import pytest
 
 from rths_common.errors import ParameterError
+from rths_common.fields import key_of
 from rths_common.paramfiles import load, load_parameter_file, to_yaml, with_overrides
 from rths_common.params import SCHEMA
 from rths_common.validation import from_flat
@@ -153,6 +155,19 @@ def test_paper_yaml_sets_exactly_the_schema_and_every_key_is_documented():
     assert list(load_parameter_file(CONFIG / 'paper.yaml')) == list(SCHEMA)
     for spec in SCHEMA.values():
         assert spec.doc and (spec.unit or spec.kind in (bool, str) or spec.key.startswith('contact.mu')), spec.key
+
+
+def test_flat_is_every_groups_fields_in_schema_order_with_tuples_as_lists():
+    """`Parameters.flat` walks a layout found once per process; it is the sets' own fields, as they are."""
+    for params in (scenario('npc'), scenario('no_npc', 'run.rig=stewart', 'stewart.servo=cascade'),
+                   scenario('npc', 'npc.g_p=[100,200,300]', 'transfer.delay=[0,2,1]')):
+        walked = {f'{section.name}.{key_of(f)}': getattr(getattr(params, section.name), f.name)
+                  for section in dataclasses.fields(params)
+                  for f in dataclasses.fields(getattr(params, section.name))}
+        flat = params.flat()
+        assert list(flat) == list(walked) == list(SCHEMA)
+        assert flat == {k: list(v) if isinstance(v, tuple) else v for k, v in walked.items()}
+        assert flat['npc.g_p'] == list(params.npc.g_p)
 
 
 def test_the_exchange_period_in_samples_seconds_and_stamps():

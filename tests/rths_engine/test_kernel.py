@@ -15,8 +15,8 @@ from types import FunctionType
 import numpy as np
 import pytest
 
+from rths_common.compiled import callees, compiled_tree, digest
 from rths_engine import kernel as kernel_module
-from rths_engine.compiled import callees, compiled_tree, digest
 from rths_engine.fast import COLUMNS, constants, kernel, start
 from tests.support import ROOT, scenario
 
@@ -153,7 +153,7 @@ def test_a_changed_equation_or_constant_changes_the_kernels_stamp(monkeypatch):
     assert digest(run_kernel) == changed
     monkeypatch.setattr(rates, 'TWO_PI', 6.3)
     assert digest(run_kernel) != changed
-    done = subprocess.run([sys.executable, '-c', 'from rths_engine.compiled import digest; '
+    done = subprocess.run([sys.executable, '-c', 'from rths_common.compiled import digest; '
                            'from rths_engine.kernel import run_kernel; print(digest(run_kernel))'],
                           capture_output=True, text=True, check=True, timeout=120)
     assert done.stdout.strip() == stamp  # stable across processes: the cache is found again
@@ -162,7 +162,7 @@ def test_a_changed_equation_or_constant_changes_the_kernels_stamp(monkeypatch):
 TOY = {'inner.py': 'def inner(x: float) -> float:\n    return x + {}\n',
        'outer.py': 'from rths_toy.inner import inner\n\n\ndef outer(x: float) -> float:\n    return inner(x) * 2.0\n'}
 TOY_RUN = textwrap.dedent('''
-    import rths_engine.compiled as c
+    import rths_common.compiled as c
     c.PHYSICS = (*c.PHYSICS, 'rths_toy')
     from rths_toy.outer import outer
     f = c.compiled(outer, cache=True)
@@ -230,13 +230,17 @@ def test_the_rig_kernel_computes_nothing_itself(extra):
 
     params = scenario('npc', 'run.rig=stewart', *extra)
     run, models, rig, first, _ = rig_setup(params)
-    signals = {}
+    signals, outs = {}, {}
     for name, func, values in (('python', tracing(kernel_rig.run_rig_kernel), traced), ('compiled', rig_kernel(),
                                                                                           plain)):
         signals[name] = np.empty((58 if params.compensation.method == 'none' else 61, params.run.exchanges))
         ff = np.array([[values(1e-6)] * 3] * params.run.exchanges, dtype=object if name == 'python' else np.float64)
         late = np.empty((params.stewart.delay + 1, 6), dtype=object if name == 'python' else np.float64)
         late[:] = [values(v) for v in first[8]]
-        outcome = func(values(run), values(models), values(rig), values(first), signals[name], np.zeros(5), ff, late)
+        outs[name] = np.zeros(kernel_rig.OUT_SIZE)  # the servo's end and the supervisor's account too
+        outs[name][kernel_rig.ACCOUNT_AT::5] = -np.inf
+        outcome = func(values(run), values(models), values(rig), values(first), signals[name], outs[name], ff, late)
         assert outcome == (params.run.exchanges, kernel_rig.COMPLETED, -1, 0)
     assert np.array_equal(signals['python'], signals['compiled'])
+    assert np.array_equal(outs['python'], outs['compiled'])
+    assert (outs['compiled'][kernel_rig.ACCOUNT_AT::5] > 0).any() == params.safety.enabled  # peaks kept

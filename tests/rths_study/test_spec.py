@@ -7,7 +7,7 @@ from click.testing import CliRunner
 
 from rths_bringup.cli_study import sweep
 from rths_study.errors import SweepSpecError
-from rths_study.spec import flat_of, parse_grid, plan
+from rths_study.spec import parse_grid, plan
 from tests.support import CONFIG, scenario
 
 
@@ -46,15 +46,6 @@ def test_a_plans_cells_are_the_base_with_their_overrides():
     for cell in p.cells:
         assert cell.params == with_overrides(base, **dict(cell.overrides))
     assert p.cells[0].params.transfer.delay == (0, 1, 0) and p.cells[-1].params.transfer.delay == (0, 2, 0)
-
-
-def test_a_cells_flat_parameters_are_parameters_flat_in_order():
-    """The sweep's process reads each cell's flat parameters (reference key, tables) once, by a faster route."""
-    for base in (scenario('npc'), scenario('no_npc', 'run.rig=stewart', 'stewart.servo=cascade')):
-        p = plan(base, ['npc.g_p.y=100,200', 'transfer.delay=[0,1,0],[0,2,0]', 'contact.k_y=5e5'], [])
-        for cell in p.cells:
-            assert list(cell.flat.items()) == list(cell.params.flat().items())
-            assert list(flat_of(cell.params).items()) == list(cell.params.flat().items())
 
 
 def test_monte_carlo_draws_are_seeded():

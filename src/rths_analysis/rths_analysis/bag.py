@@ -13,7 +13,7 @@ import struct
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import Literal, cast
+from typing import Literal
 
 import lz4.frame
 import numpy as np
@@ -170,7 +170,7 @@ def read_topics(path: Path, required: Iterable[str], optional: Iterable[str] = (
         return decode_topics(path, raws, types), truncated
     segments, types, truncated = _read_mcap(files, set(needed) | set(optional))
     _check(path, needed, types)
-    return {name: _decoded(path, name, types[name], parts) for name, parts in segments.items()}, truncated
+    return {name: _decoded_segments(path, name, types[name], parts) for name, parts in segments.items()}, truncated
 
 
 def read_raw(path: Path, required: Iterable[str], optional: Iterable[str] | None = ()) -> tuple[
@@ -249,6 +249,7 @@ def _read_mcap(files: list[Path], wanted: set[str] | None) -> tuple[
     """Top-level MCAP records of each file: schemas, channels and chunks (indexes and summary skipped)."""
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, int]] = {}
+    topic_of: dict[int, str] = {}  # the wanted channels' topics by id, as the channels are defined
     segments: dict[str, list[Segment]] = {}
     truncated = None
 
@@ -261,7 +262,10 @@ def _read_mcap(files: list[Path], wanted: set[str] | None) -> tuple[
             channels[record.id] = (record.topic, record.schema_id)
             if wanted is None or record.topic in wanted:
                 segments.setdefault(record.topic, [])
-        return {cid: topic for cid, (topic, _) in channels.items() if topic in segments}
+                topic_of[record.id] = record.topic
+            else:
+                topic_of.pop(record.id, None)
+        return topic_of
 
     for file in files:
         data = file.read_bytes()
@@ -279,7 +283,6 @@ def _read_mcap(files: list[Path], wanted: set[str] | None) -> tuple[
                 name_length = int.from_bytes(data[body + 28:body + 32], 'little')
                 compression = data[body + 32:body + 32 + name_length].decode()
                 start = body + 32 + name_length + 8
-                topic_of = {cid: topic for cid, (topic, _) in channels.items() if topic in segments}
                 walk_chunk(_chunk_bytes(compression, data[start:body + length], size), topic_of, definition,
                            segments, FAST_WALK)
             elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
@@ -310,34 +313,42 @@ def decode_topics(path: Path, raws: Raws, types: dict[str, str]) -> Signals:
     return {name: _decoded(path, name, types[name], messages) for name, messages in raws.items()}
 
 
-def _decoded(path: Path, name: str, msgtype: str, given: list[bytes | memoryview] | list[Segment]) -> tuple[
+def _decoded(path: Path, name: str, msgtype: str, messages: list[bytes | memoryview]) -> tuple[
         npt.NDArray[np.int64], npt.NDArray[np.float64]]:
-    """One topic's stamps and doubles, of its messages or of its segments in the chunks (one result either way).
+    """One topic's stamps and doubles, message by message."""
+    _check_type(path, name, msgtype)
+    if msgtype == CLOCK:
+        stamps = np.array([cdr.stamp_of(r) for r in messages], dtype=np.int64)
+        return _in_time_order(stamps, np.zeros((len(stamps), 0)))
+    return _in_time_order(*cdr.decode_many(messages, cdr.DOUBLES[msgtype]))
 
-    Segments of messages of one length are decoded as the rows of one array; anything else message by message.
+
+def _decoded_segments(path: Path, name: str, msgtype: str, parts: list[Segment]) -> tuple[
+        npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """One topic's stamps and doubles from its segments in the chunks: `_decoded` of their messages.
+
+    Messages of one length are decoded as the rows of one array; anything else message by message.
     """
+    _check_type(path, name, msgtype)
+    rows = _rows(parts)
+    if rows is not None and msgtype == CLOCK:
+        clocks = cdr.clock_stamps(rows)
+        if clocks is not None:
+            return _in_time_order(clocks, np.zeros((len(clocks), 0)))
+    elif rows is not None and (decoded := cdr.decode_rows(rows, cdr.DOUBLES[msgtype])) is not None:
+        return _in_time_order(*decoded)
+    return _decoded(path, name, msgtype, _messages(parts))  # other lengths, another byte order
+
+
+def _check_type(path: Path, name: str, msgtype: str) -> None:
     if msgtype != CLOCK and msgtype not in cdr.DOUBLES:
         raise BagError(f'{path}: topic {name} has type {msgtype}, not one the bench reads')
-    decoded: tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]] | None = None
-    messages: list[bytes | memoryview]
-    if given and isinstance(given[0], tuple):
-        parts = given
-        rows = _rows(parts)
-        if rows is not None and msgtype == CLOCK:
-            clocks = cdr.clock_stamps(rows)
-            decoded = None if clocks is None else (clocks, np.zeros((len(clocks), 0)))
-        elif rows is not None:
-            decoded = cdr.decode_rows(rows, cdr.DOUBLES[msgtype])
-        messages = _messages(parts) if decoded is None else []
-    else:
-        messages = cast(list[bytes | memoryview], given)
-    if decoded is None and msgtype == CLOCK:
-        stamps = np.array([cdr.stamp_of(r) for r in messages], dtype=np.int64)
-        decoded = stamps, np.zeros((len(stamps), 0))
-    elif decoded is None:
-        decoded = cdr.decode_many(messages, cdr.DOUBLES[msgtype])
-    stamps, values = decoded
+
+
+def _in_time_order(stamps: npt.NDArray[np.int64], values: npt.NDArray[np.float64]) -> tuple[
+        npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """Sorted by stamp (stably) where a writer did not write in time order."""
     if len(stamps) > 1 and np.any(np.diff(stamps) < 0):
         order = np.argsort(stamps, kind='stable')
-        stamps, values = stamps[order], values[order]
+        return stamps[order], values[order]
     return stamps, values

@@ -11,3 +11,7 @@ class BagError(RthsError):
 
 class JournalError(RthsError, ValueError):
     """Not a journal of this format."""
+
+
+class UnorderedJournal(Exception):  # noqa: N818 - a signal inside write_bag, never a user's error
+    """A topic's stamps go back within a journal: the numpy merge's order is not the streams' (`journal_merge`)."""

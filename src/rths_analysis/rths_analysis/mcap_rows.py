@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import struct
 from collections import defaultdict
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from io import BytesIO
 from typing import TYPE_CHECKING, Any
 
@@ -130,6 +130,53 @@ def write_messages(bag: BagWriter, messages: Iterable[tuple[str, int, bytes | me
     return counts
 
 
+_MESSAGE_HEAD = np.dtype([('opcode', 'u1'), ('length', '<u8'), ('channel', '<u2'), ('sequence', '<u4'),
+                          ('log_time', '<u8'), ('publish_time', '<u8')])
+"""`RECORD_HEAD` as a packed numpy record, for many heads laid out at once."""
+
+
+def write_gathered(bag: BagWriter, channel: npt.NDArray[np.int64], stamps: npt.NDArray[np.int64],
+                   sizes: npt.NDArray[np.int64], segment: npt.NDArray[np.int64], offset: npt.NDArray[np.int64],
+                   sources: Sequence[npt.NDArray[np.uint8]]) -> bool:
+    """Messages in the order given, each one's CDR a slice of one of ``sources`` (a journal's chunk).
+
+    Message k goes on connection id ``channel[k]``, its CDR ``sizes[k]`` bytes of ``sources[segment[k]]``
+    from ``offset[k]`` (`rths_analysis.journal_merge`). False where the bag's storage is not rosbags'
+    MCAP writer (nothing written: write them one by one).
+    """
+    storage = mcap_storage(bag)
+    if storage is None:
+        return False
+    if not len(stamps):
+        return True
+    widths = HEADER + sizes
+    ends = np.cumsum(widths)
+    starts = ends - widths
+    flat = np.empty(int(ends[-1]), dtype=np.uint8)
+    heads = np.zeros(len(stamps), dtype=_MESSAGE_HEAD)
+    heads['opcode'] = MESSAGE_OP
+    heads['length'] = widths - 9
+    heads['channel'] = channel
+    heads['log_time'] = stamps
+    heads['publish_time'] = stamps
+    _bytes_of(flat, HEADER)[starts] = heads.view(f'V{HEADER}')
+    key = segment << 32 | sizes  # the CDR copied a (source, size) at a time: one gather of whole messages each
+    order = np.argsort(key, kind='stable')
+    groups, first = np.unique(key[order], return_index=True)
+    for group, lo, hi in zip(groups.tolist(), first.tolist(), [*first[1:].tolist(), len(order)], strict=True):
+        size = group & 0xFFFFFFFF
+        if size:
+            mine = order[lo:hi]
+            _bytes_of(flat, size)[starts[mine] + HEADER] = _bytes_of(sources[group >> 32], size)[offset[mine]]
+    _put(storage, bag, flat.data, starts, ends, channel, stamps)
+    return True
+
+
+def _bytes_of(data: npt.NDArray[np.uint8], size: int) -> npt.NDArray[np.void]:
+    """Every ``size`` bytes of ``data`` as one element, at every offset (overlapping: gathers and scatters)."""
+    return np.ndarray(shape=(len(data) - size + 1,), dtype=f'V{size}', buffer=data, offset=0, strides=(1,))
+
+
 def _put(storage: Any, bag: BagWriter, flat: memoryview, offsets: npt.NDArray[np.int64],  # noqa: ANN401
          ends: npt.NDArray[np.int64], channel: npt.NDArray[np.int64], at_stamp: npt.NDArray[np.int64]) -> None:
     """Messages of ``flat`` (each from its offset to its end) into the open chunk, closing it where rosbags would."""
@@ -171,7 +218,7 @@ def close_chunk(storage: Any) -> None:  # noqa: ANN401 - rosbags' McapWriter
         rec = BytesIO()
         write_uint16(rec, cid)
         write_uint32(rec, len(msgs) * 16)
-        rec.write(np.asarray(msgs, dtype='<u8').tobytes())
+        rec.write(msgs.tobytes() if isinstance(msgs, MessageIndex) else np.asarray(msgs, dtype='<u8').tobytes())
         write_record(bio, 0x07, rec)
     rec = BytesIO()
     write_uint64(rec, chunk.message_start_time)
@@ -187,7 +234,43 @@ def close_chunk(storage: Any) -> None:  # noqa: ANN401 - rosbags' McapWriter
     write_uint64(rec, len(compressed))
     write_uint64(rec, chunk.bio.tell())
     storage.chunks.append(rec)
-    storage.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
+    storage.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(MessageIndex))  # type: ignore[arg-type]
+
+
+class MessageIndex:
+    """A channel's (log time, offset) pairs in a chunk, as arrays: what rosbags keeps as a list of tuples.
+
+    Rosbags' own `close_chunk` (the bag's last chunk) takes it as it takes its list: its length, then
+    the pairs one by one; `close_chunk` here writes the arrays at once (a list of 840 000 tuples made
+    into an array took a quarter of a journal's bag).
+    """
+
+    def __init__(self, pairs: Iterable[tuple[int, int]] = ()) -> None:
+        self.parts: list[npt.NDArray[np.uint64]] = []
+        self.count = 0
+        listed = list(pairs)
+        if listed:
+            self.add(np.asarray(listed, dtype=np.int64))
+
+    def add(self, pairs: npt.NDArray[np.int64]) -> None:
+        """Pairs (n, 2) of log time and offset in the chunk, after those added before."""
+        self.parts.append(pairs.astype('<u8'))
+        self.count += len(pairs)
+
+    def append(self, pair: tuple[int, int]) -> None:
+        """One pair, as rosbags' `write` appends them to its list."""
+        self.add(np.asarray([pair], dtype=np.int64))
+
+    def tobytes(self) -> bytes:
+        """The pairs as the message index record holds them: uint64 log time, uint64 offset, little-endian."""
+        return b''.join(part.tobytes() for part in self.parts)
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __iter__(self) -> Iterator[tuple[int, int]]:
+        for part in self.parts:
+            yield from ((int(t), int(o)) for t, o in part.tolist())
 
 
 def _fill(storage: Any, bag: BagWriter, flat: memoryview, offsets: npt.NDArray[np.int64],  # noqa: ANN401
@@ -207,11 +290,14 @@ def _fill(storage: Any, bag: BagWriter, flat: memoryview, offsets: npt.NDArray[n
     writer.max_timestamp = max(hi, writer.max_timestamp)
     for cid in dict.fromkeys(ids.tolist()):  # in the order of their first message: rosbags' index order
         mine = ids == cid
-        chunk.msgs[cid].extend(zip(stamps[mine].tolist(), where[mine].tolist(), strict=True))
+        index = chunk.msgs.get(cid)
+        if not isinstance(index, MessageIndex):  # a chunk rosbags opened: its list of (stamp, offset), if any
+            index = chunk.msgs[cid] = MessageIndex(index or ())
+        index.add(np.stack([stamps[mine], where[mine]], axis=1))
         count = int(np.count_nonzero(mine))
         storage.channel_stats[cid] += count
         writer.counts[cid] += count  # rosbags' per-connection count, for metadata.yaml
         bag.count += count
 
 
-__all__ = ['write_messages', 'write_rows']
+__all__ = ['write_gathered', 'write_messages', 'write_rows']

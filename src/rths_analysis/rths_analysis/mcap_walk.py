@@ -19,6 +19,8 @@ import numpy as np
 import numpy.typing as npt
 from mcap.opcode import Opcode
 
+from rths_analysis.periods import layout, smallest_period, verified_periods
+
 Offsets = npt.NDArray[np.int64]
 Segment = tuple[bytes, Offsets, Offsets]
 """Messages of one topic in one chunk: the chunk's bytes and each message's start and stop in them."""
@@ -28,8 +30,6 @@ _HEAD = 9  # opcode and record length
 _MESSAGE_HEAD = _MESSAGE.size  # channel id, sequence, log time, publish time: the message data follows
 _SEEN = 128
 """Records walked in Python before a pattern is looked for; a period up to half of it is found."""
-_FIRST_WINDOW = 64
-"""Periods verified first; each window that holds is followed by one eight times as long (a break costs little)."""
 
 Definition = Callable[[int, bytes], dict[int, str]]
 """Reads a schema or channel record (opcode, body) and gives the channel ids now wanted, to their topic."""
@@ -87,41 +87,20 @@ def _period(keys: list[tuple[int, int]]) -> int:
     """The smallest period of the records seen (0: none), of message records each with a whole header."""
     if any(length < _MESSAGE_HEAD for _, length in keys):
         return 0
-    for period in range(1, len(keys) // 2 + 1):
-        if keys[:-period] == keys[period:]:
-            return period
-    return 0
+    return smallest_period(keys)
 
 
 def _predicted(data: bytes, base: int, pattern: list[tuple[int, int]], topic_of: dict[int, str],
                out: dict[str, list[Segment]]) -> int:
     """Verify the pattern's records from ``base`` on; append the verified messages; where the walk goes on."""
     sizes = [_HEAD + length for _, length in pattern]
-    prefix = np.cumsum([0, *sizes[:-1]])
-    stride = sum(sizes)
-    whole = (len(data) - base) // stride  # periods that fit in the chunk entirely
-    done, window = 0, _FIRST_WINDOW
-    while done < whole:
-        count = min(window, whole - done)
-        start = base + done * stride
-        held = np.ones(count, dtype=bool)
-        for (channel, length), offset in zip(pattern, prefix.tolist(), strict=True):
-            at = start + offset
-            held &= _strided(data, at, 'u1', stride, count) == int(Opcode.MESSAGE)
-            held &= _strided(data, at + 1, '<u8', stride, count) == length
-            held &= _strided(data, at + _HEAD, '<u2', stride, count) == channel
-        verified = count if held.all() else int(np.argmin(held))
-        if verified:
-            _append(data, start, prefix, stride, verified, pattern, topic_of, out)
-        done += verified
-        if verified < count:
-            break
-        window *= 8
-    return base + done * stride
-
-
-def _strided(data: bytes, offset: int, dtype: str, stride: int, count: int) -> npt.NDArray[np.generic]:
-    return np.ndarray(shape=(count,), dtype=dtype, buffer=data, offset=offset, strides=(stride,))
+    prefix, stride = layout(sizes)
+    fields = [((0, 'u1', int(Opcode.MESSAGE)), (1, '<u8', length), (_HEAD, '<u2', channel))
+              for channel, length in pattern]
+    runs, end = verified_periods(data, base, sizes, fields)
+    for start, periods in runs:
+        _append(data, start, prefix, stride, periods, pattern, topic_of, out)
+    return end
 
 
 def _append(data: bytes, start: int, prefix: npt.NDArray[np.int64], stride: int, periods: int,

@@ -5,11 +5,13 @@
 summary says beyond the rows is the blocks' start and their account, so the scalar engine's
 blocks are built and run as `simulate` runs them over exchanges 0 and 1 (their start, the
 num block's preloads; the kernel's rows must equal theirs) and given the kernel's later
-exchanges as their account: the rig's measurement ages from the rows' rig/measurement. The
-account is the scalar run's only where the blocks keep nothing else during the loop: with the
-supervisor off (on, it counts checks, warnings and peaks) and a run that went to its end (a
-divergence's, a stop's or a refusal's words are the scalar engine's). Any other run is left to
-`simulate` (`simulate_fast` returns None), as is one a Ctrl-C or the parent asked to stop.
+exchanges as their account: the rig's measurement ages from the rows' rig/measurement and,
+supervised, what the kernel kept of the supervisor's checks (`rths_engine.rig_account`: its
+checks, warnings, peaks, first warnings, the hold or abort) and of the legs' servos, from which
+the rig block drives its ramp home as `simulate`'s does. A run that went to its end or that
+the supervisor stopped after exchange 1 is the fast path's; one that diverged or that the rig
+refused (their words are the scalar engine's) is left to `simulate` (`simulate_fast` returns
+None), as is one a Ctrl-C or the parent asked to stop.
 """
 
 from __future__ import annotations
@@ -24,21 +26,22 @@ import numpy.typing as npt
 from rths_analysis.bag import BagWriter, Storage, write_samples
 from rths_bringup.runs import PARAMS_FILE, RIG_CHUNK, StopRequest, left_of
 from rths_bringup.summary import BAG_DIR, Status, Summary, engine_summary
-from rths_common.errors import WriteError
+from rths_common.errors import RthsError, WriteError
 from rths_common.paramfiles import to_yaml
 from rths_common.params import Parameters
 from rths_common.topics import ALL_TOPICS, DEFAULT_NAMESPACE, RIG_MEASUREMENT
 from rths_engine.engine import Row, Simulation
 from rths_engine.errors import FastEngineError
 from rths_engine.fast_rig import FastRigRun, simulate_rig
+from rths_engine.rig_account import take_run
+from rths_stewart.rig import StewartRig
 
 Array = npt.NDArray[np.float64]
 
 
 def fast_eligible(params: Parameters) -> bool:
-    """Whether the compiled rig engine can give this run's whole folder: the rig's sim backend, supervisor off."""
-    return (params.run.rig == 'stewart' and params.stewart.backend == 'sim' and not params.safety.enabled
-            and params.compensation.method == 'none')
+    """Whether the compiled rig engine can give this run's whole folder: the rig's sim backend, no compensator."""
+    return params.run.rig == 'stewart' and params.stewart.backend == 'sim' and params.compensation.method == 'none'
 
 
 def simulate_fast(params: Parameters, out: Path, *, scenario: str, storage: Storage, parameter_files: list[str],
@@ -59,22 +62,33 @@ def simulate_fast(params: Parameters, out: Path, *, scenario: str, storage: Stor
             fast = simulate_rig(params)
         except FastEngineError:  # what the kernel does not model (a noisy sensor): the scalar engine's
             return None
-        if (fast.divergence is not None or fast.safety_stop is not None or fast.refusal is not None
-                or fast.signals.shape[1] != params.run.exchanges or stop.asked()):
+        whole = fast.signals.shape[1] == params.run.exchanges or (fast.stopped_by is not None
+                                                                   and fast.signals.shape[1] > 2)
+        if fast.divergence is not None or fast.refusal is not None or not whole or stop.asked():
             return None
-        return _simulated(params, fast, out, start, scenario=scenario, storage=storage,
+        return _simulated(params, fast, out, start, stop, scenario=scenario, storage=storage,
                           parameter_files=parameter_files, overrides=overrides)
 
 
-def _simulated(params: Parameters, fast: FastRigRun, out: Path, start: float, *, scenario: str, storage: Storage,
-               parameter_files: list[str], overrides: list[str]) -> Summary:
-    """The scalar engine's blocks beside the kernel's rows: the folder written (`_write`), the blocks ended."""
-    sim = Simulation(params)  # the blocks' start and account, as `simulate` builds them (exchange 0 given)
+def _simulated(params: Parameters, fast: FastRigRun, out: Path, start: float, stop: StopRequest, *, scenario: str,
+               storage: Storage, parameter_files: list[str], overrides: list[str]) -> Summary | None:
+    """The scalar engine's blocks beside the kernel's rows: the folder written (`_write`), the blocks ended.
+
+    None where the blocks do not start (the supervisor on the ramp into the loop, a rig that refuses: `simulate`
+    says so) or a stop was asked meanwhile (the ramp in takes a moment).
+    """
+    try:
+        sim = Simulation(params)  # the blocks' start and account, as `simulate` builds them (exchange 0 given)
+    except RthsError:
+        return None
+    if stop.asked():
+        sim.end()
+        return None
     try:
         return _write(params, sim, fast, out, start, scenario=scenario, storage=storage,
                       parameter_files=parameter_files, overrides=overrides)
     finally:
-        sim.end()  # once: the rig turns its drives off (no ramp, the supervisor is off)
+        sim.end()  # once: the rig ramps home (supervised) and turns its drives off
 
 
 def _write(params: Parameters, sim: Simulation, fast: FastRigRun, out: Path, started: float, *, scenario: str,
@@ -98,13 +112,15 @@ def _write(params: Parameters, sim: Simulation, fast: FastRigRun, out: Path, sta
                 written = end  # as `simulate` counts a batch that failed to write: computed
                 write_samples(bag, first, params.run.exchange_ns, params.ros.frame_id,
                               {name: values[first:end] for name, values in blocks.items()})
-        _account(sim, blocks, len(given), exchanges)
+        _account(sim, fast, blocks, len(given))
         last = tuple(tuple(float(v) for v in blocks[name][-1]) for name in sim.topics)
         status = 'finished'
+        if sim.safety_stop is not None:  # as `simulate` says a stop
+            status, reason = sim.safety_stop.status, str(sim.safety_stop)  # type: ignore[assignment]
     except OSError as err:  # as `simulate`: named, the bag kept as far as it reads back
         sim.exchange = written
         reason = f'{WriteError(out / BAG_DIR, err)} after {sim.samples} samples; {left_of(out)}'
-    sim.end()  # before the summary, as `simulate`'s: the rig's report says its drives are off
+    sim.end()  # before the summary, as `simulate`'s: the rig's ramp home and report that its drives are off
     summary = engine_summary(params, sim, last, scenario, status, reason, time.perf_counter() - started, storage,
                              parameter_files, overrides)
     summary.write(out)
@@ -118,15 +134,20 @@ def _batches(exchanges: int) -> Iterator[tuple[int, int]]:
         yield first, min(first + RIG_CHUNK, exchanges)
 
 
-def _account(sim: Simulation, blocks: dict[str, Array], stepped: int, exchanges: int) -> None:
-    """The blocks given the kernel's exchanges after the ``stepped`` they ran: the count, the rig's measurement ages.
+def _account(sim: Simulation, fast: FastRigRun, blocks: dict[str, Array], stepped: int) -> None:
+    """The blocks given the kernel's exchanges after the ``stepped`` they ran: the count, the stop, the rig's account.
 
-    The ages (its staleness) are the rows' rig/measurement age, age_ns · 1e-9 (`measurement_age`).
+    The rig's measurement ages (its staleness) are the rows' rig/measurement age, age_ns · 1e-9
+    (`measurement_age`); its end and its supervisor's account are `take_run`'s.
     """
-    sim.exchange = exchanges
+    sim.exchange = fast.signals.shape[1]
+    sim.safety_stop = fast.safety_stop
     rig = sim.models['rig']
+    if not isinstance(rig, StewartRig):
+        raise FastEngineError(f'the rig block is a {type(rig).__name__}, not the Stewart platform\'s')
     for age in blocks[RIG_MEASUREMENT.name][stepped:, 0].tolist():
-        rig.ages.add(round(age * 1e9))  # type: ignore[attr-defined]
+        rig.ages.add(round(age * 1e9))
+    take_run(rig, fast)
 
 
 __all__ = ['fast_eligible', 'simulate_fast']

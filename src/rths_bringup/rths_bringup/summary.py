@@ -209,7 +209,8 @@ def graph_summary(params: Parameters, graph: Graph, fault: Fault | None, stopped
                'bag_write_s': (graph.recorder_done or {}).get('write_s'), 'timeline_s': graph.timeline,
                'messages_per_topic': graph.counts, **_loop_timing(graph, simulated),
                'cpu_s': {**{n: (r or {}).get('cpu_s') for n, r in statuses.items()},
-                         RECORDER: (graph.recorder_done or {}).get('cpu_s')},
+                         **({RECORDER: (graph.recorder_done or {}).get('cpu_s')}
+                            if RECORDER in graph.children else {})},
                'node_loop_s': {n: (r or {}).get('loop_s') for n, r in statuses.items()},
                'fault': None if fault is None else fault.__dict__,
                'foreign_publishers': {**{n: r['foreign_publishers'] for n, r in statuses.items()

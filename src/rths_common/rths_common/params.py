@@ -9,6 +9,7 @@ drift apart; parameter files and command-line overrides are `rths_common.paramfi
 from __future__ import annotations
 
 import dataclasses
+import functools
 import typing
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -322,14 +323,25 @@ class Parameters:
     realtime: RealtimeParams
 
     def flat(self) -> dict[str, Any]:
-        """Dotted keys to plain values (tuples as lists), in schema order."""
+        """Dotted keys to plain values (tuples as lists), in schema order.
+
+        The fields and keys are looked up once per process (`_flat_layout`): a sweep flattens
+        one set per cell.
+        """
         out: dict[str, Any] = {}
-        for section in dataclasses.fields(self):
-            group = getattr(self, section.name)
-            for f in dataclasses.fields(group):
-                value = getattr(group, f.name)
-                out[f'{section.name}.{key_of(f)}'] = list(value) if isinstance(value, tuple) else value
+        for section, name, key in _flat_layout():
+            value = getattr(getattr(self, section), name)
+            out[key] = list(value) if isinstance(value, tuple) else value
         return out
+
+
+@functools.cache
+def _flat_layout() -> tuple[tuple[str, str, str], ...]:
+    """(section, field name, dotted key) of every parameter, in schema order."""
+    hints = typing.get_type_hints(Parameters)
+    return tuple((section.name, f.name, f'{section.name}.{key_of(f)}')
+                 for section in dataclasses.fields(Parameters)
+                 for f in dataclasses.fields(hints[section.name]))
 
 
 @dataclass(frozen=True)

@@ -6,8 +6,11 @@ from rths_comp.compensation import METHODS, cholesky_solve3, comp_constants, com
 from rths_comp.compensator import Compensator, constants_of
 from rths_comp.errors import CorrectionFileError
 from rths_comp.ilc import (
+    delays_tried,
+    fitted_lag,
     identified_lag,
     lag_delay,
+    lag_sums,
     learned,
     load_correction,
     model_inverse,
@@ -16,5 +19,5 @@ from rths_comp.ilc import (
 )
 
 __all__ = ['METHODS', 'Compensator', 'CorrectionFileError', 'cholesky_solve3', 'comp_constants', 'comp_start',
-           'compensate', 'constants_of', 'identified_lag', 'identify', 'lag_delay', 'learned', 'load_correction',
-           'model_inverse', 'save_correction', 'zero_phase_lowpass']
+           'compensate', 'constants_of', 'delays_tried', 'fitted_lag', 'identified_lag', 'identify', 'lag_delay',
+           'lag_sums', 'learned', 'load_correction', 'model_inverse', 'save_correction', 'zero_phase_lowpass']

@@ -97,23 +97,40 @@ def identified_lag(command: np.ndarray, measured: np.ndarray, t_x: float) -> tup
     x_{k+2} − 2x_{k+1} + x_k = b·(c_{k−n} − x_k) − a·(x_{k+1} − x_k), b = ω²T_x², a = 2ζω·T_x;
     (b, a) by least squares for each n up to `IDENTIFY_MAX_DELAY`, the n of the least residual.
     The 2×2 normal equations are written out (no linear-algebra library); sums are numpy's, over
-    whole arrays in a fixed order. None where the DoF did not move enough to tell (or the fit is
-    not a damped lag). Exact at N = 1; at N > 1 the lag runs between exchanges and the fit is the
-    nearest lag at T_x.
+    whole arrays in a fixed order (`lag_sums`; `fitted_lag` the rest). None where the DoF did not
+    move enough to tell (or the fit is not a damped lag). Exact at N = 1; at N > 1 the lag runs
+    between exchanges and the fit is the nearest lag at T_x.
     """
     x, c = np.asarray(measured, dtype=np.float64), np.asarray(command, dtype=np.float64)
+    return fitted_lag([lag_sums(c, x, n) for n in range(delays_tried(len(x), t_x))], t_x)
+
+
+def delays_tried(exchanges: int, t_x: float) -> int:
+    """How many delays n = 0, 1, … `identified_lag` tries over a trial of ``exchanges``: up to `IDENTIFY_MAX_DELAY`."""
+    return max(0, min(round(IDENTIFY_MAX_DELAY / t_x), exchanges - 3) + 1)
+
+
+def lag_sums(c: np.ndarray, x: np.ndarray, n: int) -> tuple[float, float, float, float, float, float]:
+    """The normal equations' sums of delay n (14.4): Σp_b², Σp_b·p_a, Σp_a², Σp_b·y, Σp_a·y, Σy², numpy's.
+
+    y = x_{k+2} − 2x_{k+1} + x_k, p_b = c_{k−n} − x_k, p_a = x_k − x_{k+1} over the k both have.
+    """
+    y = x[n + 2:] - 2.0 * x[n + 1:-1] + x[n:-2]
+    p_b = c[:len(c) - n - 2] - x[n:-2]
+    p_a = x[n:-2] - x[n + 1:-1]
+    return (float(np.sum(p_b * p_b)), float(np.sum(p_b * p_a)), float(np.sum(p_a * p_a)), float(np.sum(p_b * y)),
+            float(np.sum(p_a * y)), float(np.sum(y * y)))
+
+
+def fitted_lag(sums: Sequence[Sequence[float]], t_x: float) -> tuple[float, float, float] | None:
+    """(f_n, ζ, delay in s) from each delay n's `lag_sums` (``sums[n]``): (b, a) solved, the least residual's (14.4)."""
     best: tuple[float, int, float, float] | None = None
-    for n in range(min(round(IDENTIFY_MAX_DELAY / t_x), len(x) - 3) + 1):
-        y = x[n + 2:] - 2.0 * x[n + 1:-1] + x[n:-2]
-        p_b = c[:len(c) - n - 2] - x[n:-2]
-        p_a = x[n:-2] - x[n + 1:-1]
-        s_bb, s_ba, s_aa = float(np.sum(p_b * p_b)), float(np.sum(p_b * p_a)), float(np.sum(p_a * p_a))
-        r_b, r_a = float(np.sum(p_b * y)), float(np.sum(p_a * y))
+    for n, (s_bb, s_ba, s_aa, r_b, r_a, s_yy) in enumerate(sums):
         det = s_bb * s_aa - s_ba * s_ba
         if not det > 0.0:
             continue
         b, a = (r_b * s_aa - r_a * s_ba) / det, (s_bb * r_a - s_ba * r_b) / det
-        residual = float(np.sum(y * y)) - (b * r_b + a * r_a)
+        residual = s_yy - (b * r_b + a * r_a)
         if b > 0.0 and a >= 0.0 and (best is None or residual < best[0]):
             best = (residual, n, b, a)
     if best is None:

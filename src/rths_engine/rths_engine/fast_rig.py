@@ -30,8 +30,10 @@ from rths_engine.engine import ROW_TOPICS
 from rths_engine.errors import FastEngineError
 from rths_engine.fast import COMPENSATED, RECORD, FastRun, constants, feedforward_of, simulate
 from rths_engine.kernel_rig import (
+    ACCOUNT_AT,
     COMPLETED,
     DIVERGED,
+    OUT_SIZE,
     REFUSED_STROKE,
     STOPPED,
     RigConstants,
@@ -41,6 +43,7 @@ from rths_engine.kernel_rig import (
     run_rig_kernel,
 )
 from rths_num.interface import interface_pose
+from rths_safety.account import ACCOUNT_SLOTS, FIRST_WARNING, FIRST_WARNING_AT, PEAK, PEAK_AT
 from rths_safety.supervisor import LegLimits, Level, Supervisor, Verdict
 from rths_stewart.backends.sim import SimBackend
 from rths_stewart.errors import ForwardKinematicsError
@@ -134,6 +137,11 @@ class FastRigRun:
     """A leg commanded beyond its stroke, or a kinematics fault: the exchanges before it are the run."""
     exchange_every: int
     dt: float
+    out: Array | None = None
+    """The kernel's ``out`` (`rths_engine.kernel_rig.OUT_SIZE`): the legs' servo state where the run ended and,
+    supervised, the supervisor's account (`rths_engine.rig_account` gives them to the scalar engine's blocks)."""
+    stopped_by: Verdict | None = None
+    """The supervisor's verdict that stopped the run (`safety_stop`'s)."""
 
     @property
     def rows(self) -> Array:
@@ -182,15 +190,21 @@ def simulate_rig(params: Parameters) -> FastRigRun:
     except DivergedError:  # the beam beyond the bound at its start
         return FastRigRun(np.empty((width, 0)), topics, 0, None, None, params.run.exchange_every, params.run.dt)
     signals = np.empty((width, params.run.exchanges), dtype=np.float64)
-    out = np.empty(5, dtype=np.float64)
+    out = np.empty(OUT_SIZE, dtype=np.float64)
+    out[:] = 0.0
+    account = out[ACCOUNT_AT:].reshape(-1, ACCOUNT_SLOTS)  # each limit's slots, before its first check
+    account[:, PEAK], account[:, PEAK_AT], account[:, FIRST_WARNING], account[:, FIRST_WARNING_AT] = \
+        -np.inf, -1.0, np.nan, -1.0
     late = np.empty((params.stewart.delay + 1, 6), dtype=np.float64)
     late[:] = start[8]  # the setpoints the legs rest at: what the servo gets until the first is delay samples old
     written, outcome, sample, detail = rig_kernel()(run, models, rig, start, signals, out, feedforward_of(params),
                                                     late)
     stop: SafetyStopError | None = None
     refusal: RthsError | None = None
+    verdict: Verdict | None = None
     if outcome == STOPPED:
-        stop = _stop(supervisor, int(out[0]), detail, float(out[1]), sample, params.run.dt)
+        verdict = _verdict(supervisor, int(out[0]), detail, float(out[1]), sample, params.run.dt)
+        stop = verdict.error()
     elif outcome == REFUSED_STROKE:
         k = rig[5][detail - 1], rig[6][detail - 1]
         err = stroke_error(detail, float(out[1]), k[0], k[1])
@@ -202,12 +216,12 @@ def simulate_rig(params: Parameters) -> FastRigRun:
         refusal = ForwardKinematicsError(f'the fast engine\'s kinematics failed at sample {sample} (outcome {outcome}, '
                                          f'{detail}); the scalar engine (rths sim) names the leg and the pose', leg=0)
     return FastRigRun(np.ascontiguousarray(signals[:, :written]), topics, sample if outcome == DIVERGED else None,
-                      stop, refusal, params.run.exchange_every, params.run.dt)
+                      stop, refusal, params.run.exchange_every, params.run.dt, out, verdict)
 
 
-def _stop(supervisor: Supervisor, level: int, index: int, value: float, sample: int, dt: float) -> SafetyStopError:
-    """The supervisor's error of the stop the kernel found: limit ``index`` of the rig's (24 on: the command's)."""
+def _verdict(supervisor: Supervisor, level: int, index: int, value: float, sample: int, dt: float) -> Verdict:
+    """The supervisor's verdict of the stop the kernel found: limit ``index`` of the rig's (24 on: the command's)."""
     names, _, holds, hards = supervisor.rig_limits() if index < 24 else supervisor.command_limits()
     i = index if index < 24 else index - 24
     bound = hards[i] if level == Level.ABORT else holds[i]
-    return Verdict(Level(level), names[i], value, bound, sample, sample * dt).error()
+    return Verdict(Level(level), names[i], value, bound, sample, sample * dt)

@@ -28,6 +28,7 @@ from rths_npc.npc import npc_channel_step, npc_feedback
 from rths_num.disc import disc_preloads, disc_step
 from rths_num.excitation import excitation
 from rths_num.interface import interface_pose
+from rths_safety.account import ACCOUNT_SLOTS, account_check
 from rths_safety.supervisor import rig_values, workspace_values, worst_limit
 from rths_stewart.frames import ip_rotation_of, planar_pose_of, planar_rate_of, platform_pose_of, sensor_wrench
 from rths_stewart.kinematics import forward_kinematics, ik_lengths, lengths_jacobian, stroke_violation
@@ -56,6 +57,13 @@ RigStart = tuple[Any, ...]
 COMPLETED, DIVERGED, STOPPED, REFUSED_STROKE, FAULT_DRIVER, FAULT_TWIN = 0, 1, 2, 3, 4, 5
 """How a run ended: every exchange; a state beyond the bound; the supervisor's hold or abort; a command beyond a
 leg's stroke; the driver's FK of the measured legs failed (an abort); the virtual rig's FK failed (an abort)."""
+RIG_CHECKED, COMMAND_CHECKED = 24, 3
+"""The limits a measurement is checked on (`rths_safety.supervisor.rig_values`), and a command."""
+SERVO_AT, ACCOUNT_AT = 5, 35
+"""Where ``out`` holds the legs' servo state (lag: 6 lengths, then 6 rates; cascade: 6 legs of 5 each) and the
+supervisor's account (`rths_safety.account`, the rig's limits then the command's)."""
+OUT_SIZE = ACCOUNT_AT + ACCOUNT_SLOTS * (RIG_CHECKED + COMMAND_CHECKED)
+"""An ``out`` that gets the servo's end and the supervisor's account (a shorter one gets neither)."""
 
 
 def run_rig_kernel(run: RigRun, k: RigModels, rig: RigConstants, s: RigStart, rec: Array, out: Array,
@@ -68,7 +76,10 @@ def run_rig_kernel(run: RigRun, k: RigModels, rig: RigConstants, s: RigStart, re
 
     Returns (exchanges written, outcome, its sample, its detail: the limit's index for `STOPPED` (its
     level in out[0], value in out[1]), the leg for `REFUSED_STROKE` (its length in out[1]), the FK outcome
-    of a fault); out[2:5] the command of the exchange that stopped.
+    of a fault); out[2:5] the command of the exchange that stopped. An ``out`` of `OUT_SIZE` also gets
+    the legs' servo state as the last exchange written found it from `SERVO_AT` (where a ramp home after
+    the loop starts) and, with the supervisor on, its account of every check from `ACCOUNT_AT` (given
+    initialised as `rths_safety.account.account_check` says).
     """
     dt, t_x, bound, n_x, steps, exchange_ns, npc_on, safety_on, cascade, fresh_every, comp_on, delay = run
     exc_k, disc_k, spec_k, npc_k, comp_k = k
@@ -85,10 +96,19 @@ def run_rig_kernel(run: RigRun, k: RigModels, rig: RigConstants, s: RigStart, re
     last_exchange = steps // n_x
     last_ip = last_actual = q_actual = f_m = f_npc = q_ip_rx = f_0
     level, index, lengths, length = 0, -1, legs, late.shape[0]
+    keeps = out.shape[0] >= OUT_SIZE
+    accounts = keeps and safety_on
     comp_x, comp_y, comp_phi = (comp_start(q_start[0], comp_k[0]), comp_start(q_start[1], comp_k[1]),
                                 comp_start(q_start[2], comp_k[2]))
     for j in range(last_exchange + 1):
         k_j = j * n_x
+        if keeps:  # the servo as the exchanges before left it: where a ramp home would start
+            for leg in range(6):
+                if cascade:
+                    for c in range(5):
+                        out[SERVO_AT + 5 * leg + c] = cascade_legs[leg][c]
+                else:
+                    out[SERVO_AT + leg], out[SERVO_AT + 6 + leg] = lag_legs[0][leg], lag_legs[1][leg]
         if j == 0 and not state_within(disc[0], disc[1], disc[2], disc[3], disc[4], disc[5], bound):
             return 0, DIVERGED, 0, 0
         # num: q_IP(t_j) and the disc's pose
@@ -114,11 +134,13 @@ def run_rig_kernel(run: RigRun, k: RigModels, rig: RigConstants, s: RigStart, re
         age, t_m, seen, data_age = measurement_age(j, exchange_ns, t_ns, t_before, 0)  # sim backend: stepped, no age
         t_before = t_ns
         if safety_on:
-            level, index, found = worst_limit(rig_values(q_actual, q_start, f_m, legs, home, speeds, forces, data_age),
-                                              rig_limits[0], rig_limits[1], rig_limits[2])
+            checked = rig_values(q_actual, q_start, f_m, legs, home, speeds, forces, data_age)
+            level, index, found = worst_limit(checked, rig_limits[0], rig_limits[1], rig_limits[2])
             warnings += found
+            if accounts:
+                account_check(checked, rig_limits[0], rig_limits[1], rig_limits[2], out, ACCOUNT_AT, j)
             if level >= 2:
-                out[0], out[1] = level, rig_values(q_actual, q_start, f_m, legs, home, speeds, forces, data_age)[index]
+                out[0], out[1] = level, checked[index]
         q_actual_rx = through_pose_codec(q_actual)
         cmd = q_ip_rx  # the planar command the rig sends: q_IP, or c of the compensator (docs/MODEL.md §14)
         if comp_on:  # c(t_j), then ATS: the pair (c(t_j), q'_IP(t_j)) into its sums
@@ -165,12 +187,15 @@ def run_rig_kernel(run: RigRun, k: RigModels, rig: RigConstants, s: RigStart, re
         if level >= 2:
             return j + 1, STOPPED, k_j, index
         if safety_on:
-            level, index, found = worst_limit(workspace_values(cmd, q_start), command_limits[0],
-                                              command_limits[1], command_limits[2])
+            commanded_at = workspace_values(cmd, q_start)
+            level, index, found = worst_limit(commanded_at, command_limits[0], command_limits[1], command_limits[2])
             warnings += found
+            if accounts:
+                account_check(commanded_at, command_limits[0], command_limits[1], command_limits[2], out,
+                              ACCOUNT_AT + ACCOUNT_SLOTS * RIG_CHECKED, j)
             if level >= 2:
-                out[0], out[1] = level, workspace_values(cmd, q_start)[index]
-                return j + 1, STOPPED, k_j, 24 + index
+                out[0], out[1] = level, commanded_at[index]
+                return j + 1, STOPPED, k_j, RIG_CHECKED + index
         setpoints = ik_lengths(platform_pose_of(cmd, p_mount, offset, d_ip), a, b)
         leg = stroke_violation(setpoints, lows, highs)
         if leg:

@@ -2,8 +2,10 @@
 
 `./run` calls it when it prepares the venv, so that the first `rths paper` (whose platform runs go
 through the rig's kernel) or `rths sweep` loads the kernels in a second instead of compiling them
-for minutes. A kernel already cached for the code as it is loads and is run on a few samples only.
-The Cartesian kernel and the rig's compile in two processes at once (numba compiles on one CPU).
+for minutes, and a distributed platform run's driver (its compiled exchange and the sim backend's
+virtual rig, `rths_stewart.driver_compiled` and `rths_stewart.rig_twin`) starts without compiling.
+A kernel already cached for the code as it is loads and is run on a few samples only. The kernels
+compile in processes at once (numba compiles on one CPU).
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ from concurrent.futures import ProcessPoolExecutor
 from rths_common import config
 from rths_engine.fast import simulate
 from rths_engine.fast_rig import simulate_rig
+from rths_stewart.driver_compiled import load_compiled_driver
+from rths_stewart.rig_twin import load_compiled
 
 SHORT = ('run.t_stop=0.001',)
 """A few samples: enough to compile a kernel for the argument types of the study's runs."""
@@ -40,10 +44,20 @@ def warm_one(runs: tuple[tuple[str, tuple[str, ...]], ...]) -> list[str]:
     return done
 
 
+def warm_twin() -> list[str]:
+    """The stewart_driver's compiled exchange and the sim backend's virtual rig (the driver's and rig_emulator's)."""
+    start = time.perf_counter()
+    load_compiled_driver()
+    middle = time.perf_counter()
+    load_compiled()
+    return [f'the driver\'s exchange: {middle - start:.1f} s', f'the virtual rig: {time.perf_counter() - middle:.1f} s']
+
+
 def warm() -> list[str]:
     """Every kernel warmed, each in a process of its own (spawned: numba is not forked), all at once."""
-    with ProcessPoolExecutor(len(KERNELS), mp_context=multiprocessing.get_context('spawn')) as pool:
-        return [line for lines in pool.map(warm_one, KERNELS) for line in lines]
+    with ProcessPoolExecutor(len(KERNELS) + 1, mp_context=multiprocessing.get_context('spawn')) as pool:
+        twin = pool.submit(warm_twin)
+        return [line for lines in pool.map(warm_one, KERNELS) for line in lines] + twin.result()
 
 
 def main() -> None:

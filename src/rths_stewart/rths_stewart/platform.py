@@ -159,6 +159,10 @@ class PlatformTwin:
         planar, out_of_plane = self.mount.planar_pose(pose)
         return planar, self.mount.planar_rate(pose, self.twist()), out_of_plane
 
+    def restore(self, setpoints: Lengths, solution: Solution, twist: Vec6, jac: Matrix6) -> None:
+        """The twin where a compiled run of its samples left it (`rths_stewart.rig_twin.twin_samples`)."""
+        self.setpoints, self.solution, self._twist, self._jac = setpoints, solution, twist, jac
+
     @property
     def last_twist(self) -> Vec6:
         """The twist of the last `twist`: where the next `resolve` starts FK from."""

@@ -25,87 +25,17 @@ from rths_comp.compensator import Compensator
 from rths_safety.inert import at_start
 from rths_safety.ramps import leg_ramp
 from rths_safety.supervisor import LegLimits, Level, Supervisor, Verdict
-from rths_stewart.backends.base import Measurement, RigBackend
+from rths_stewart.backends.base import RigBackend
 from rths_stewart.backends.sim import SimBackend
 from rths_stewart.backends.udp import UdpBackend, parse_address
+from rths_stewart.driver import FRESH_EVERY, Driver
+from rths_stewart.driver_compiled import CompiledDriver, driver_of
 from rths_stewart.errors import ControllerSilentError, ControllerTooSlowError, KinematicsError
-from rths_stewart.frames import (
-    Mount,
-    Tare,
-    WrenchChain,
-)
-from rths_stewart.kinematics import Kinematics, Solution
-from rths_stewart.measured import Interpreted, interpreted, leg_speeds, measurement_age, predicted_pose
-from rths_stewart.platform import kinematics_of
+from rths_stewart.measured import leg_speeds, measurement_age
 from rths_stewart.protocol import Kind, terms_of
 from rths_stewart.ramp_drive import drive_ramp
-from rths_stewart.spatial import Pose3
 
 LIFECYCLE = (Kind.CONFIGURE, Kind.ACTIVATE, Kind.HOLD, Kind.DEACTIVATE)
-FRESH_EVERY = 10
-"""The driver's FK evaluates J anew (and checks the condition bound) at least every this many exchanges."""
-
-
-class Driver:
-    """The driver's computation per exchange, free of the backend.
-
-    Setpoints from a command, the loop's values from a measurement: `bench/driver.py` times these two calls.
-    """
-
-    __slots__ = ('kinematics', 'mount', 'chain', 'tare', 'solution', '_since_fresh', '_before')
-
-    def __init__(self, params: Parameters, q_ip_0: Pose2) -> None:
-        p = params.stewart
-        self.kinematics: Kinematics = kinematics_of(p)
-        self.mount, self.chain, self.tare = Mount(p), WrenchChain(p, params.world.g), Tare()
-        self.solution: Solution = self.kinematics.solve(self.mount.platform_pose(q_ip_0))
-        self.kinematics.check_stroke(self.solution.lengths)
-        self._since_fresh = 0
-        self._before: Pose3 = self.solution.pose
-
-    @property
-    def before(self) -> Pose3:
-        """The pose of the exchange before the last (FK's prediction extrapolates from it)."""
-        return self._before
-
-    def setpoints(self, q_ip: Pose2) -> tuple[float, ...]:
-        """The six leg lengths (m) of the planar command: mount, IK, the stroke checked (`WorkspaceError`)."""
-        lengths = self.kinematics.lengths(self.mount.platform_pose(q_ip))
-        self.kinematics.check_stroke(lengths)
-        return lengths
-
-    def take_tare(self, reading: Measurement) -> None:
-        """Tare on the reading at rest with the specimen detached, the platform where FK of its legs puts it."""
-        self.solution = self.kinematics.forward(reading.legs, self.solution.pose)
-        self._before = self.solution.pose
-        self.tare.take(self.chain, self.mount.ip_rotation_in_world(self.solution.pose), reading.sensor)
-
-    def interpret(self, m: Measurement) -> Interpreted:
-        """q'_IP, F_m, the leg forces (N) and the out-of-plane residuals of one measurement."""
-        return self.transform(m, self.resolve(m))
-
-    def resolve(self, m: Measurement) -> Solution:
-        """FK of the measured legs from the last solution, lending its J⁻¹ (the chord variant).
-
-        An exchange moves the legs by micrometres; J is evaluated anew, and the condition bound
-        checked, whenever the chord converges slowly and at least every `FRESH_EVERY` exchanges.
-        """
-        last = self.solution
-        fresh = self._since_fresh >= FRESH_EVERY - 1
-        solution = self.kinematics.forward(m.legs, last.pose if fresh else last, start=self._predicted())
-        self._since_fresh = 0 if fresh or solution.jacobian is not last.jacobian else self._since_fresh + 1
-        self._before, self.solution = last.pose, solution
-        return solution
-
-    def _predicted(self) -> Pose3:
-        """The pose one exchange on at the last exchange's motion (`predicted_pose`), FK's start."""
-        return predicted_pose(self.solution.pose, self._before)
-
-    def transform(self, m: Measurement, solution: Solution) -> Interpreted:
-        """The planar pose of a resolved pose, the tared wrench chain, the leg forces (by that J⁻¹)."""
-        mount, r = self.mount, m.sensor
-        return interpreted(solution.pose, solution.inverse, (r[0], r[1], r[2], r[3], r[4], r[5]), self.tare.offset,
-                           mount.world_of_base[0], mount.d_ip, mount.offset_t, self.chain.d_s_ip, self.chain.weight)
 
 
 def backend_of(params: Parameters) -> RigBackend:
@@ -161,12 +91,13 @@ class StewartRig:
 
     __slots__ = ('backend', 'driver', 'measurement', 'setpoints', 'supervisor', '_verdict', '_legs_before',
                  '_exchange_ns', '_exchange_s', '_n', '_dt', '_start', '_params', 'ages', '_t_m_before',
-                 '_limits', 'ramps', '_given', 'compensator', '_command', 'give', 'step', 'activated', 'legs')
+                 '_limits', 'ramps', '_given', 'compensator', '_command', 'give', 'step', 'activated', 'legs',
+                 '_objects_why')
 
     def __init__(self, params: Parameters, start: Inputs, backend: RigBackend | None = None, *,
                  activate: bool = True) -> None:
         q_ip_0: Pose2 = start[IP_COMMAND.name]
-        self.driver = Driver(params, q_ip_0)
+        self.driver, self._objects_why = driver_of(params, q_ip_0)
         geometry = self.driver.kinematics.geometry
         self._limits = LegLimits.of_rig(params.stewart, geometry.home_lengths)
         self.supervisor = Supervisor(params.safety, params.realtime, q_ip_0, self._limits)
@@ -248,7 +179,7 @@ class StewartRig:
         return (q_actual, f_measured, s[0:3], (s[3], s[4]), (s[5], s[6]),  # in the order of RIG_GIVES
                 tuple(setpoints[:3]), tuple(setpoints[3:]), tuple(m.legs[:3]), tuple(m.legs[3:]),
                 tuple(forces[:3]), tuple(forces[3:]),
-                (float(verdict.level), float(self.supervisor.warnings), float(self.driver.solution.iterations)),
+                (float(verdict.level), float(self.supervisor.warnings), float(self.driver.iterations)),
                 residuals[:3], residuals[3:], (age, t_m, seen))
 
     def give_compensated(self, j: int, q_ip: Pose2) -> tuple[Values, ...]:
@@ -361,6 +292,8 @@ class StewartRig:
         rig: dict[str, object] = {'backend': type(self.backend).__name__, 'state': self.backend.state, 'start': start}
         if isinstance(self.backend, UdpBackend):
             rig['reply_times'] = self.backend.timing()
+        if self._objects_why:
+            rig['driver'] = f'objects: the compiled driver could not run here ({self._objects_why}); the same values'
         return {'rig': rig,
                 'beam_equilibrium': beam, 'safety': self.supervisor.report(), 'ramps': ramps,
                 'staleness': self.ages.summary() if self.ages.count else None}
@@ -379,3 +312,6 @@ class StewartRig:
     def start_warnings(params: Parameters) -> list[str]:
         """The limits set where they will not act (`rths_safety.inert.at_start`): its node says them at start."""
         return at_start(params)
+
+
+__all__ = ['FRESH_EVERY', 'CompiledDriver', 'Driver', 'StewartRig', 'backend_of', 'too_slow']

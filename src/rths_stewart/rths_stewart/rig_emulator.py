@@ -43,6 +43,7 @@ from rths_stewart.backends.base import NAN6, Measurement, Status
 from rths_stewart.emulated_controller import BREAKS, FAULT_VERSION, Emulator
 from rths_stewart.errors import ProtocolError
 from rths_stewart.protocol import VERSION, Kind, decode_request, encode_reply, request_header
+from rths_stewart.rig_twin import load_compiled
 
 DRIVER_GONE_S = 30.0
 """No request for this long while the driver drives the rig: it is gone (the rig holds; ``--once`` ends)."""
@@ -179,6 +180,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     params = load(args.params_file, args.set)
     emulator = Emulator(params, args.mode == 'paced', frozenset(args.breaks))
     load_solver()  # a configure starts the specimen at its equilibrium and must be answered within reply_timeout
+    load_compiled()  # and the first setpoint within it too
     if args.realtime:
         setup = prepare(params.realtime).as_dict()
         print(f'rig_emulator: real-time scheduling {setup}', file=sys.stderr, flush=True)

@@ -16,6 +16,7 @@ drives off (`rths_stewart.managed`). `rths run` drives the transitions; by hand,
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import threading
 import time
@@ -30,9 +31,11 @@ from rths_common.params import Parameters
 from rths_common.status import STATUS_QOS, Report
 from rths_common.step import Inputs
 from rths_common.topics import JOINT_STATES
+from rths_stewart.driver_compiled import compiled_driver_fault
 from rths_stewart.errors import TransitionRefusedError
 from rths_stewart.managed import ACTIVE, RigLifecycle
 from rths_stewart.rig import StewartRig
+from rths_stewart.rig_twin import load_compiled
 
 WAIT_SLICE_S = 0.01
 """How often the driver looks whether it was activated, signals between."""
@@ -190,8 +193,20 @@ class ManagedDriver(LockstepNode):
         super().close(exit_code)
 
 
+def preload() -> None:
+    """The compiled exchange and the sim backend's virtual rig loaded (numba imported), a fault left for configure.
+
+    In a thread from the process's start: the node comes up and the lifecycle manager starts meanwhile,
+    so the configure finds them loaded instead of loading them (some tenths of a second) itself.
+    """
+    if compiled_driver_fault() is None:
+        with contextlib.suppress(Exception):  # the sim backend loads it again at configure, and says why it cannot
+            load_compiled()
+
+
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``stewart_driver``: the `StewartRig` block of the step contract over ROS 2, managed."""
+    threading.Thread(target=preload, name='preload', daemon=True).start()
     sys.exit(run_node('stewart_driver', ManagedDriver, args))
 
 

@@ -3,7 +3,8 @@
 `rths ilc` runs each trial into a run folder with its bag; the report's section runs the same
 trials on the fast engine: the same correction from the same error (`next_correction`, with
 `rths_comp.ilc.learned`), the same actuator identified between trials (`identified`) and the same
-row per trial (`trial_errors`), written once here for both.
+row per trial (`trial_errors`), written once here for both. The work between trials is compiled
+(`rths_study.ilc_compiled`: the definitions' very operations, their bits).
 """
 
 from __future__ import annotations
@@ -17,9 +18,9 @@ import numpy as np
 from rths_analysis.rundata import planar_pose
 from rths_common.paramfiles import with_overrides
 from rths_common.params import DOFS, Parameters
-from rths_common.planar import pose_to_fields
 from rths_comp.compensation import comp_constants
-from rths_comp.ilc import identified_lag, lag_delay, learned, save_correction
+from rths_comp.ilc import lag_delay, save_correction
+from rths_study.ilc_compiled import identified_lag, learned_column, pose_fields
 from rths_study.sweep import reference_of
 
 if TYPE_CHECKING:
@@ -48,7 +49,10 @@ def trial_errors(q_ip: Array, q_ip_actual: Array, disc_y: Array, disc_y_referenc
 
 
 def next_correction(params: Parameters, e: Array, last: Array) -> Array:
-    """u_{k+1} per DoF from trial k's tracking error e = q_IP − q'_IP (rows per exchange; `rths_comp.ilc.learned`)."""
+    """u_{k+1} per DoF from trial k's tracking error e = q_IP − q'_IP (rows per exchange; `rths_comp.ilc.learned`).
+
+    Compiled (`ilc_compiled.learned_column`): the same function, the same bits.
+    """
     c, t_x = params.compensation, params.run.dt_exchange
     alpha = min(1.0, 2.0 * math.pi * c.ilc_q_bandwidth * t_x)
     columns = []
@@ -56,16 +60,16 @@ def next_correction(params: Parameters, e: Array, last: Array) -> Array:
         weights = comp_constants('inverse', c.model_f_n[i], c.model_zeta[i], c.model_delay[i], c.bandwidth[i],
                                  c.lead_time[i], c.lead_order, c.ats_window, c.ats_warmup, c.ats_regularization,
                                  c.ats_a0_min, c.ats_a0_max, c.ats_a1_max, c.ats_a2_max, t_x, i == 2)
-        columns.append(learned([float(v) for v in last[:, i]], [float(v) for v in e[:, i]], c.ilc_gain[i],
-                               weights[1], weights[2], alpha, c.ilc_bound[i]))
+        columns.append(learned_column(last[:, i], e[:, i], c.ilc_gain[i], weights[1], weights[2], alpha,
+                                      c.ilc_bound[i]))
     return np.array(columns, dtype=np.float64).T
 
 
 def identified(params: Parameters, command: Array, measured: Array) -> dict[str, str]:
     """The next trial's compensation.model.* (and lead.time with the lead base) from this trial's c and q'_IP.
 
-    Per DoF the lag fitted to the command and the motion (`rths_comp.ilc.identified_lag`, rows per
-    exchange); a DoF that did not tell keeps its values.
+    Per DoF the lag fitted to the command and the motion (`rths_comp.ilc.identified_lag`, its sums
+    compiled: `ilc_compiled.identified_lag`; rows per exchange); a DoF that did not tell keeps its values.
     """
     c = params.compensation
     f_n, zeta, delay = list(c.model_f_n), list(c.model_zeta), list(c.model_delay)
@@ -85,8 +89,9 @@ def as_recorded(poses: Array) -> Array:
 
     The encoder's fields (`rths_common.planar.pose_to_fields`) and the reader's decoding
     (`rths_analysis.rundata.planar_pose`): the learning and the identification see the same numbers either way.
+    The encoding compiled over the rows (`ilc_compiled.pose_fields`, pose_to_fields itself).
     """
-    return planar_pose(np.array([pose_to_fields((float(x), float(y), float(phi))) for x, y, phi in poses]))
+    return planar_pose(pose_fields(poses))
 
 
 def run_trials(params: Parameters, trials: int, folder: Path,

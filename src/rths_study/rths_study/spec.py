@@ -24,8 +24,7 @@ import numpy as np
 
 from rths_common import from_flat
 from rths_common.errors import ParameterError
-from rths_common.fields import key_of
-from rths_common.paramfiles import parse_value, with_overrides
+from rths_common.paramfiles import merge_overrides, parse_value, with_overrides
 from rths_common.params import DOFS, SCHEMA, Parameters
 from rths_study.errors import SweepSpecError
 
@@ -76,39 +75,13 @@ class Cell:
     @functools.cached_property
     def flat(self) -> dict[str, Any]:
         """``params.flat()``, once per cell: the sweep's process reads it for the reference key and the tables."""
-        return flat_of(self.params)
+        return self.params.flat()
 
     def resolved(self) -> dict[str, object]:
         """Each varied parameter's full resolved value (a per-DoF key as its triple)."""
         values = (self.flat[split_key(k)[0]] for k, _ in self.overrides)
         return {split_key(k)[0]: list(v) if isinstance(v, list) else v
                 for (k, _), v in zip(self.overrides, values, strict=True)}
-
-
-_SECTIONS = tuple(f.name for f in dataclasses.fields(Parameters))
-_layouts: dict[tuple[type, ...], tuple[tuple[str, str, str], ...]] = {}
-"""Per the sections' classes: each field's section, name and dotted key, in schema order (as `Parameters.flat`)."""
-
-
-def flat_of(params: Parameters) -> dict[str, Any]:
-    """``params.flat()``, the same dict in the same order, its field names and keys looked up once per process.
-
-    `Parameters.flat` resolves each section's fields and keys on every call (0.4 ms; a sweep's
-    process makes one per cell).
-    """
-    groups = tuple(getattr(params, name) for name in _SECTIONS)
-    classes = tuple(type(g) for g in groups)
-    layout = _layouts.get(classes)
-    if layout is None:
-        layout = _layouts[classes] = tuple((section, f.name, f'{section}.{key_of(f)}')
-                                           for section, g in zip(_SECTIONS, groups, strict=True)
-                                           for f in dataclasses.fields(g))
-    by_name = dict(zip(_SECTIONS, groups, strict=True))
-    out: dict[str, Any] = {}
-    for section, name, key in layout:
-        value = getattr(by_name[section], name)
-        out[key] = list(value) if isinstance(value, tuple) else value
-    return out
 
 
 def split_key(key: str) -> tuple[str, int | None]:
@@ -259,7 +232,7 @@ def _apply(base: Parameters, overrides: tuple[tuple[str, str], ...],
     ``with_overrides(base, **changes)``, the base's flat parameters (``flat``: a plan's, once) and each
     value's parse shared by the cells.
     """
-    flat = flat_of(base) if flat is None else flat
+    flat = base.flat() if flat is None else flat
     changes: dict[str, str] = {}
     for key, value in overrides:
         name, dof = split_key(key)
@@ -270,10 +243,7 @@ def _apply(base: Parameters, overrides: tuple[tuple[str, str], ...],
         current = current if isinstance(current, list) else [current] * len(DOFS)
         current[dof] = _value(value)
         changes[name] = json.dumps(current)
-    merged = {k: list(v) if isinstance(v, list) else v for k, v in flat.items()}  # the plan's own, untouched
-    for name, text in changes.items():  # as rths_common.paramfiles.merge_overrides
-        merged[name] = _value(text)
-    return from_flat(merged)
+    return from_flat(merge_overrides(flat, ((name, _value(text)) for name, text in changes.items())))
 
 
 @dataclass(frozen=True)
@@ -324,7 +294,7 @@ def plan(base: Parameters, grids: list[str], perturbs: list[str], seed: int = 0,
     draws = {d.key: d.sample(rng, runs) for d in dists}
     cells: list[Cell] = []
     refused: dict[str, str] = {}
-    base_flat = flat_of(base)
+    base_flat = base.flat()
     for combo in itertools.product(*(a.values for a in axes)):
         for r in range(runs):
             overrides = tuple(zip((a.key for a in axes), combo, strict=True)) + tuple(
@@ -347,7 +317,7 @@ def derived(p: Plan, derive: Callable[[Parameters], dict[str, str]]) -> Plan:
     """
     cells: list[Cell] = []
     refused: dict[str, str] = {}
-    base_flat = flat_of(p.base)
+    base_flat = p.base.flat()
     for cell in p.cells:
         overrides = cell.overrides + tuple(derive(cell.params).items())
         try:

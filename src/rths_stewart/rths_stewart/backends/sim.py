@@ -9,7 +9,7 @@ from rths_common.params import Parameters
 from rths_stewart.backends.base import NAN6, Measurement, RigBackend, Status
 from rths_stewart.errors import RigFaultError
 from rths_stewart.platform import kinematics_of
-from rths_stewart.rig_twin import RampLegs, RigTwin
+from rths_stewart.rig_twin import RampLegs, RigTwin, load_compiled
 
 
 class SimBackend(RigBackend):
@@ -27,6 +27,7 @@ class SimBackend(RigBackend):
         self._exchange_ns = params.run.exchange_ns
         self._twin: RigTwin | None = None
         self._last: Measurement | None = None
+        load_compiled()  # the twin's samples, before the loop's first exchange waits on them
 
     @property
     def twin(self) -> RigTwin:
