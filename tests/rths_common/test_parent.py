@@ -79,3 +79,48 @@ def test_a_watched_process_goes_on_while_its_parent_lives(group: bool) -> None:
             f'{"os.setpgid(0, 0)" if group else ""}\nend_with_parent(group={group})\ntime.sleep(2.0)\nprint("done")')
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120, check=False)
     assert done.returncode == 0 and done.stdout == 'done\n', done.stderr
+
+
+STUCK = textwrap.dedent('''
+    import multiprocessing, os, subprocess, sys, time
+    from concurrent.futures import ProcessPoolExecutor
+    from rths_common.parent import end_children
+
+    def apart():
+        os.setpgid(0, 0)
+
+    def stuck_on_its_way_out():  # its work done, a process of its own still running: its exit would wait for it
+        child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(600)'])
+        print(child.pid, flush=True)
+        import atexit
+        atexit.register(child.wait)
+        return os.getpid()
+
+    def quick():
+        return os.getpid()
+
+    if __name__ == '__main__':
+        spawn = multiprocessing.get_context('spawn')
+        stuck = ProcessPoolExecutor(1, mp_context=spawn, initializer=apart)
+        ending = ProcessPoolExecutor(1, mp_context=spawn)
+        print(stuck.submit(stuck_on_its_way_out).result(), ending.submit(quick).result(), flush=True)
+        stuck.shutdown(wait=False)
+        ending.shutdown(wait=False)
+        print(end_children(3.0), flush=True)
+''')
+
+
+def test_a_worker_stuck_on_its_way_out_is_killed_with_its_group_and_the_command_exits(tmp_path: Path) -> None:
+    """`end_children`: the worker whose exit waits on its own process is killed with it, one that ends is left."""
+    script = tmp_path / 'stuck.py'
+    script.write_text(STUCK)
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120, check=False)
+    grandchild_line, pids, killed = done.stdout.splitlines()
+    stuck, _ = (int(p) for p in pids.split())
+    assert done.returncode == 0, done.stderr
+    assert killed == f"['SpawnProcess-1 (pid {stuck})']"  # the one that ended is not named
+    grandchild = int(grandchild_line)
+    deadline = time.monotonic() + 30
+    while alive(grandchild) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not alive(grandchild)  # its group with it

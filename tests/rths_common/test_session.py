@@ -134,6 +134,59 @@ def ros_call(domain: str, service_type: type, name: str, request: object) -> obj
         rclpy.shutdown()
 
 
+def test_a_service_callback_that_raises_leaves_the_node_s_other_services_answering(domain, capfd):
+    """A fault in one callback is logged and answers nothing; the rest (an operator's stop among them) go on.
+
+    Before, the thread answering a node's services ended with the first callback that raised, silently: a
+    set_parameters that met a half-built node left num_node deaf to every later request.
+    """
+    import threading
+
+    import rclpy
+    from rclpy.node import Node
+    from std_srvs.srv import Trigger
+
+    from rths_common.ros import ServiceThread
+
+    reached = threading.Event()
+
+    def faulty(_request: Trigger.Request, _response: Trigger.Response) -> Trigger.Response:
+        reached.set()
+        raise RuntimeError('a fault in a callback')
+
+    def fine(_request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success, response.message = True, 'still answering'
+        return response
+
+    os.environ['ROS_DOMAIN_ID'] = domain
+    rclpy.init()
+    server = Node('server', namespace='/services_test')
+    server.create_service(Trigger, 'faulty', faulty)
+    server.create_service(Trigger, 'fine', fine)
+    services = ServiceThread(server)
+    probe = rclpy.create_node('probe')
+    try:
+        to_faulty = probe.create_client(Trigger, '/services_test/faulty')
+        to_fine = probe.create_client(Trigger, '/services_test/fine')
+        assert to_faulty.wait_for_service(timeout_sec=30) and to_fine.wait_for_service(timeout_sec=30)
+        to_faulty.call_async(Trigger.Request())
+        assert reached.wait(timeout=60)  # the faulty callback ran (and raised) before the next request
+        for _ in range(3):  # a server just discovered may not have matched the reply's reader yet: asked again
+            answer = to_fine.call_async(Trigger.Request())
+            rclpy.spin_until_future_complete(probe, answer, timeout_sec=10)
+            if answer.result() is not None:
+                break
+            to_fine.remove_pending_request(answer)
+        assert answer.result() is not None and answer.result().message == 'still answering'
+    finally:
+        services.stop()
+        probe.destroy_node()
+        server.destroy_node()
+        rclpy.shutdown()
+    assert 'a service or timer callback failed, the others go on: RuntimeError: a fault in a callback' in \
+        capfd.readouterr().err
+
+
 def test_a_node_declares_only_the_parameters_it_reads(domain):
     """num_node: the disc's, the excitation's, the loop's; none of the platform's or the supervisor's (22.7)."""
     from rcl_interfaces.srv import ListParameters

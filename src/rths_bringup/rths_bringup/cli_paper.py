@@ -35,11 +35,14 @@ from rths_bringup.summary import Summary
 from rths_common import jobs
 from rths_common.errors import JobFolderError
 from rths_common.params import Parameters
+from rths_common.parent import end_children
 
 PAPER_ENTRIES = frozenset({'figures', 'report.md', 'report.html'})
 """What `rths paper` writes beside its run folders."""
 COMPENSATION = 'compensation'
 """The tracking compensation section's folder (`rths_study.compensation.FOLDER`): its sweeps, ILC's corrections."""
+EXIT_GRACE_S = 30.0
+"""How long the reproduction's worker processes get to end once their pools are shut down (`end_children`)."""
 
 
 def _foreign_paper_entries(out: Path, names: Sequence[str]) -> list[str]:
@@ -126,14 +129,19 @@ def paper(out: Path, names: str, storage: str, compression: str | None, engine: 
     choose_compression(compression)
     for name, note in plants.items():
         console.print(f'[yellow]warning[/]: {name}: {note} (--other-plant)', highlight=False)
-    with job.stopping():
-        helpers = Helpers()  # each run read back as soon as its bag is written, beside the later runs
-        try:
-            status = _reproduce(job, helpers, Paper(out, chosen, resolved, {}, engine, fmt, plants, []), own,
-                                storage, compensated, on_platform, platform_resolved, platform_overrides)
-        finally:
-            helpers.close()
-        job.finish()
+    try:
+        with job.stopping():
+            helpers = Helpers()  # each run read back as soon as its bag is written, beside the later runs
+            try:
+                status = _reproduce(job, helpers, Paper(out, chosen, resolved, {}, engine, fmt, plants, []), own,
+                                    storage, compensated, on_platform, platform_resolved, platform_overrides)
+            finally:
+                helpers.close()
+            job.finish()
+    finally:  # the pools are shut down: a worker still there is stuck on its way out, and would hold the exit
+        for worker in end_children(EXIT_GRACE_S):
+            console.print(f'[yellow]warning[/]: {worker} had not ended {EXIT_GRACE_S:g} s after its work: killed',
+                          highlight=False)
     sys.exit(status)
 
 

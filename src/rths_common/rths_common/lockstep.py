@@ -296,6 +296,7 @@ def run_node(name: str, build: Callable[[list[str] | None], LockstepNode], args:
     code = EXIT_FAILED
     try:
         node = build(args)
+        node.answer_services()  # only now: a request must not meet a half-built node
         profile_dir = os.environ.get(PROFILE_DIR_ENV)
         if profile_dir:
             import cProfile  # noqa: PLC0415 - a development aid

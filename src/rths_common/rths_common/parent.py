@@ -9,6 +9,8 @@ started the worker ends, and a pool starts its workers from whichever thread sub
 
 from __future__ import annotations
 
+import contextlib
+import multiprocessing
 import os
 import signal
 import threading
@@ -35,4 +37,26 @@ def end_with_parent(group: bool = False) -> None:
     threading.Thread(target=watch, name='parent watch', daemon=True).start()
 
 
-__all__ = ['PARENT_POLL_S', 'end_with_parent']
+def end_children(grace_s: float) -> list[str]:
+    """Wait up to ``grace_s`` for this process' worker processes to end, then kill those left (with their groups).
+
+    For a command whose pools are shut down and whose work is done: a worker stuck on its way out (its own
+    pool's processes, an exit handler) would otherwise keep the command from exiting, because the
+    interpreter joins every pool's processes at exit. Returns each killed worker's name and pid.
+    """
+    deadline = time.monotonic() + grace_s
+    killed = []
+    for child in multiprocessing.active_children():
+        child.join(max(0.0, deadline - time.monotonic()))
+        if child.is_alive() and child.pid is not None:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                if os.getpgid(child.pid) == child.pid:  # it leads a group of its own, with what it started
+                    os.killpg(child.pid, signal.SIGKILL)
+                else:
+                    os.kill(child.pid, signal.SIGKILL)
+            child.join(1.0)
+            killed.append(f'{child.name} (pid {child.pid})')
+    return killed
+
+
+__all__ = ['PARENT_POLL_S', 'end_children', 'end_with_parent']

@@ -13,7 +13,6 @@ needed for late joiners).
 
 from __future__ import annotations
 
-import contextlib
 import faulthandler
 import os
 import threading
@@ -98,21 +97,30 @@ class ServiceThread:
 
     The executor never touches the loop's subscriptions (`_TakenByTheLoop`); it sleeps in rcl's
     wait until a request comes, or a status timer is due (`rths_common.status`: once a second, the
-    rig's legs ten times), so the loop pays next to nothing for it.
+    rig's legs ten times), so the loop pays next to nothing for it. A callback that raises answers
+    nothing and is logged; the node's other services (an operator's stop among them) go on answering.
     """
 
     def __init__(self, node: Node) -> None:
         self._executor = SingleThreadedExecutor(context=node.context)
         self._executor.add_node(node)
+        self._log = node.get_logger()
+        self._stopping = False
         self._thread = threading.Thread(target=self._spin, name='services', daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
-        with contextlib.suppress(Exception):  # ends with the context's shutdown
-            self._executor.spin()
+        while not self._stopping:
+            try:
+                self._executor.spin_once()
+            except Exception as err:  # noqa: BLE001 - a callback's fault must not end every service of the node
+                if self._stopping or not self._executor.context.ok():
+                    return  # the context's shutdown or the executor's: the node is ending
+                self._log.error(f'a service or timer callback failed, the others go on: {type(err).__name__}: {err}')
 
     def stop(self) -> None:
         """Stop answering (before the node is destroyed)."""
+        self._stopping = True
         self._executor.shutdown(timeout_sec=1.0)
         self._thread.join(timeout=1.0)
 

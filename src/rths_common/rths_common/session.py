@@ -160,12 +160,23 @@ class NodeSession:
         """This node's stop told to its peers, theirs heard while it waits (`rths_common.stops`)."""
         self.under_launcher = bool(os.environ.get(STATUS_DIR_ENV))
         self.node.add_on_set_parameters_callback(self._on_set)
-        self._services = ServiceThread(self.node)  # parameter services answer while the loop runs
+        self._services: ServiceThread | None = None
+        """The thread answering the node's services once it is whole (`answer_services`)."""
         self.report: dict[str, object] = {}
         """What the node wants in its status besides how it ended (e.g. the initial state)."""
         self.loop_started: float | None = None
         """When the first sample could go out (time.monotonic), for the node's loop time in its status."""
         self._next_progress = 0.0
+
+    def answer_services(self) -> None:
+        """Answer the node's services (parameters, an operator's) from a thread of their own, from now on.
+
+        Called once the node is built: rclpy offers the parameter services from the node's creation, and a
+        request answered during a subclass' construction met a half-built node (a set_parameters before its
+        block's model existed raised in the callback, which ended the thread and every service with it).
+        """
+        if self._services is None:
+            self._services = ServiceThread(self.node)
 
     def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
         self.stop_signal = signal.Signals(signum).name
@@ -216,7 +227,7 @@ class NodeSession:
     def close(self, exit_code: int = EXIT_FAILED) -> None:
         """Destroy the node and shut rclpy down (`shut_down`); safe to call twice."""
         if ok():
-            services = getattr(self, '_services', None)
+            services = getattr(self, '_services', None)  # close() may come from a failed constructor
             if services is not None:
                 services.stop()
             shut_down(self.node, exit_code)
