@@ -14,6 +14,7 @@ from rths_analysis.bag import read_topics
 from rths_analysis.export import export, series_of
 from rths_bringup.runs import create_run_dir, simulate
 from rths_common.paramfiles import load
+from rths_common.planar import pose_from_fields
 from rths_common.topics import TOPICS
 from tests.support import ROOT, scenario
 
@@ -53,7 +54,8 @@ def test_every_topic_is_a_csv_file_whose_doubles_are_the_bag_s(short_run, tmp_pa
         assert np.array_equal(table[:, :values.shape[1]], values), topic  # bit for bit
         assert np.array_equal(np.array([float(r[1]) for r in body]), stamps * 1e-9)
         if header[-1] == 'phi':  # the planar angle, from the quaternion about z
-            assert np.array_equal(table[:, -1], 2.0 * np.arctan2(values[:, 5], values[:, 6]))
+            decoded = [pose_from_fields(tuple(row))[2] for row in values.tolist()]  # as a node decodes the pose
+            assert np.array_equal(table[:, -1], np.array(decoded))
 
 
 def test_the_mat_file_reads_back_with_scipy_bit_for_bit_with_the_parameters(short_run, tmp_path):

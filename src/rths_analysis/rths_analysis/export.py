@@ -10,7 +10,6 @@ bit for bit, and the .mat file stores them as they are. The run's parameters go 
 
 from __future__ import annotations
 
-import math
 import shutil
 from collections.abc import Mapping
 from pathlib import Path
@@ -21,7 +20,7 @@ import numpy.typing as npt
 
 from rths_analysis.bag import read_raw
 from rths_analysis.errors import BagError
-from rths_analysis.rundata import run_folder
+from rths_analysis.rundata import planar_angles, run_folder
 from rths_common import cdr
 from rths_common.topics import CLOCK, POSE, VECTOR, WRENCH
 
@@ -76,7 +75,7 @@ def series_of(path: Path) -> tuple[list[Series], list[str]]:
         table = np.column_stack([stamps.astype(np.float64) * 1e-9, values]) if len(stamps) else np.zeros(
             (0, len(columns)))
         if msgtype == POSE:
-            phi = np.array([2.0 * math.atan2(float(r[5]), float(r[6])) for r in values])
+            phi = planar_angles(values[:, 5], values[:, 6]) if len(stamps) else np.zeros(0)
             table = np.column_stack([table, phi]) if len(stamps) else np.zeros((0, len(columns) + 1))
             columns = (*columns, 'phi')
         out.append(Series(topic, stamps, columns, table))

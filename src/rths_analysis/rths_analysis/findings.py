@@ -9,6 +9,7 @@ docs/ANALYSIS.md ("Runs that end early") gives finding by finding.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -85,7 +86,7 @@ def contact_heights(run: RunData) -> tuple[Array, Array]:
     if run.params is None:
         raise ValueError(f'{run.name}: the contact timeline needs exp.l (no params.yaml beside the bag)')
     half = 0.5 * run.params.exp.l
-    lift = half * np.sin(run.beam[:, 2])
+    lift = half * np.fromiter(map(math.sin, run.beam[:, 2].tolist()), np.float64, len(run.beam))  # libm's, not SIMD
     return run.beam[:, 1] - lift, run.beam[:, 1] + lift
 
 

@@ -9,6 +9,7 @@ runs, and every panel it leaves names it, with its range there, above the panel.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -91,7 +92,7 @@ def outlier_runs(spans: dict[str, tuple[float, float]]) -> list[str]:
 
 def number(value: float) -> str:
     """Three significant digits, no exponent, a true minus sign."""
-    digits = 0 if value == 0.0 else max(0, 2 - int(np.floor(np.log10(abs(value)))))
+    digits = 0 if value == 0.0 else max(0, 2 - math.floor(math.log10(abs(value))))
     return f'{value:.{digits}f}'.replace('-', '\u2212')
 
 

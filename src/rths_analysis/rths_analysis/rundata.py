@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,9 +31,19 @@ NEEDED = (t.IP_COMMAND, t.IP_ACTUAL, t.WRENCH_MEASURED, t.WRENCH_FEEDBACK, t.NUM
 OPTIONAL = (t.NPC_DAMPING, t.NPC_RATIO, t.IP_COMPENSATED)
 
 
+def planar_angles(q_z: Array, q_w: Array) -> Array:
+    """φ = 2·atan2(q_z, q_w) per sample (docs/MODEL.md §1), by libm's atan2 as the nodes and the engines compute it.
+
+    Not numpy's arctan2: on a CPU with AVX-512 numpy dispatches it to SIMD code whose last bits differ
+    from libm's (15 312 of 200 000 random quaternions on an AMD EPYC with AVX-512), so a run's angles
+    read back would depend on the machine that reads them.
+    """
+    return 2.0 * np.fromiter(map(math.atan2, q_z.tolist(), q_w.tolist()), np.float64, len(q_z))
+
+
 def planar_pose(fields: Array) -> Array:
-    """(x, y, φ) rows of Pose doubles, φ = 2·atan2(q_z, q_w) (docs/MODEL.md §1)."""
-    return np.column_stack([fields[:, 0], fields[:, 1], 2.0 * np.arctan2(fields[:, 5], fields[:, 6])])
+    """(x, y, φ) rows of Pose doubles, φ = 2·atan2(q_z, q_w) (`planar_angles`)."""
+    return np.column_stack([fields[:, 0], fields[:, 1], planar_angles(fields[:, 5], fields[:, 6])])
 
 
 def planar_wrench(fields: Array) -> Array:
