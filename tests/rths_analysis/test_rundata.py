@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 
@@ -25,3 +28,37 @@ def test_a_pose_s_angle_is_libm_s_whatever_simd_numpy_dispatches_to() -> None:
     decoded = np.array([pose_from_fields(tuple(row)) for row in fields.tolist()])
     assert read.shape == decoded.shape == (len(angles), 3)
     assert np.array_equal(read.view(np.uint64), decoded.view(np.uint64))  # bit for bit, signed zeros too
+
+
+def test_a_run_s_analysis_is_the_same_with_numpy_s_wide_simd_off(tmp_path) -> None:
+    """`rths analyze --json` of a run against its reference, in a subprocess as it is, one per OpenBLAS kernel the CPU
+    can run and one with numpy's SIMD targets beyond AVX2 turned off (AVX-512): the same text, to the last digit.
+
+    AVX2 with FMA (X86_V3) stays on: numpy's complex products fuse there, so a machine without it differs in the
+    delay's last bits, as glibc's FMA variants of sin or atan do (docs/ARCHITECTURE.md).
+    """
+    from rths_bringup.runs import create_run_dir, simulate
+    from tests.rths_stewart.test_digests import KERNELS, cpu_flags, numpy_wide_simd
+    from tests.support import ROOT, scenario
+
+    for name in ('reference', 'npc'):
+        create_run_dir(tmp_path / name, overwrite=False)
+        summary = simulate(scenario(name, 'run.t_stop=1.2'), tmp_path / name, scenario=name, storage='mcap',
+                           parameter_files=[], overrides=[])
+        assert summary.finished
+    wide = [name for name in numpy_wide_simd() if name != 'X86_V3']
+    flags = cpu_flags()
+    settings: list[dict[str, str]] = [{}, *({'OPENBLAS_CORETYPE': k} for k, flag in KERNELS.items() if flag in flags)]
+    if wide:
+        settings.append({'NPY_DISABLE_CPU_FEATURES': ' '.join(wide)})
+    command = [sys.executable, '-m', 'rths_bringup', 'analyze', str(tmp_path / 'npc'), '-r',
+               str(tmp_path / 'reference'), '--json']
+    printed = []
+    for setting in settings:
+        done = subprocess.run(command, cwd=ROOT, env={**os.environ, **setting}, capture_output=True, text=True,
+                              timeout=300, check=False)
+        assert done.returncode == 0, done.stderr[-2000:]
+        printed.append(done.stdout)
+    assert '"deviation_peak"' in printed[0]
+    differ = [setting for setting, text in zip(settings, printed, strict=True) if text != printed[0]]
+    assert not differ, f'the analysis differs with {differ}'

@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 
 from rths_analysis.compare import compare_bags
+from rths_analysis.journal import read_journal
 from rths_common import cdr
 from rths_common.params import NS_PER_S
 from tests.support import ROOT, messages, rig_emulator
@@ -152,6 +153,7 @@ def test_a_node_stopped_for_a_moment_makes_the_loop_late_and_stops_it(tmp_path, 
     """exp_node under SIGSTOP for 0.3 s at T_x = 1 ms: some 300 exchanges late in a row, the limit 100.
 
     The machine's own stalls (up to some 30 ms here) make at most some 40 in a row: they do not stop it.
+    The hold comes after the last sample exp_node had journaled when it was stopped: it is the stop's.
     """
     out = tmp_path / 'run'
     options = ('--set', 'run.t_stop=4', '--set', 'run.exchange_every=10', '--set', 'realtime.late_limit=100')
@@ -165,7 +167,10 @@ def test_a_node_stopped_for_a_moment_makes_the_loop_late_and_stops_it(tmp_path, 
         time.sleep(0.3)  # the loop runs in real time meanwhile
         exp = pid_of(out, 'rths_exp.exp_node')
         os.kill(exp, signal.SIGSTOP)
-        time.sleep(0.3)
+        stopped_at = time.monotonic()
+        _, records = read_journal(journal)
+        last_journaled_s = max(stamp for _, stamp, _ in records) * 1e-9  # what it had written: no later than it was
+        time.sleep(max(0.0, stopped_at + 0.3 - time.monotonic()))
         os.kill(exp, signal.SIGCONT)
         _, stderr = run.communicate(timeout=120)
     finally:
@@ -176,7 +181,8 @@ def test_a_node_stopped_for_a_moment_makes_the_loop_late_and_stops_it(tmp_path, 
     summary = json.loads((out / 'summary.json').read_text())
     stop = summary['extra']['safety_stop']
     assert summary['status'] == 'held' and (stop['limit'], stop['level']) == ('lateness', 'hold')
-    assert 0.3 < stop['t'] < 3.5 and stop['value'] == 100 and summary['samples'] == stop['sample'] + 1
+    assert 0.0 < last_journaled_s < stop['t'] < 3.5, (last_journaled_s, stop)  # the loop ran, then the stop held it
+    assert stop['value'] == 100 and summary['samples'] == stop['sample'] + 1
     assert summary['extra']['realtime']['lateness']['max_s'] > 0.1  # the stop's lateness, in the distribution
     code, _, _ = rths('sim', tmp_path / 'sim', 'high_damping', 'run.t_stop=4', 'run.exchange_every=10')
     assert code == 0

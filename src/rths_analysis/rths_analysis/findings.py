@@ -77,8 +77,12 @@ def rms(values: Array) -> float:
 
 
 def pearson(a: Array, b: Array) -> float:
-    """Pearson's correlation coefficient."""
-    return float(np.corrcoef(a, b)[0, 1])
+    """Pearson's correlation coefficient.
+
+    By numpy's sums: np.corrcoef's products are BLAS, whose kernels (and last bits) OpenBLAS picks per CPU.
+    """
+    da, db = a - a.mean(), b - b.mean()
+    return float(np.sum(da * db) / np.sqrt(np.sum(da * da) * np.sum(db * db)))
 
 
 def contact_heights(run: RunData) -> tuple[Array, Array]:
