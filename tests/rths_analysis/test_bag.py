@@ -7,15 +7,16 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from rths_analysis.bag import DEFAULT_COMPRESSION, read_raw
+from rths_analysis.bag import DEFAULT_COMPRESSION, fields_of, read_raw
 from rths_bringup.runs import create_run_dir, simulate
-from rths_common.planar import through_pose_codec
-from rths_common.topics import TOPICS
+from rths_common.planar import pose_to_fields, through_pose_codec, wrench_to_fields
+from rths_common.topics import POSE, TOPICS, WRENCH
 from rths_engine.engine import Simulation
 from tests.support import ROOT, STUDY, scenario
 
@@ -129,3 +130,18 @@ def test_chunk_compression_is_chosen_and_every_reader_reads_it(tmp_path):
         sizes[str(compression)] = mcap.stat().st_size
     assert messages['none'] == messages['lz4'] == messages['zstd'] == messages['None']
     assert sizes['zstd'] < sizes['lz4'] < sizes['none']
+
+
+def test_a_bag_s_message_doubles_are_the_codec_s_row_for_row_bit_for_bit():
+    """`fields_of` by columns is `pose_to_fields` and `wrench_to_fields` of each row (signed zeros, big angles)."""
+    rng = np.random.default_rng(5)
+    rows = np.column_stack([rng.normal(0, 0.1, 5000), rng.normal(0, 0.1, 5000), rng.uniform(-40, 40, 5000)])
+    rows[:3] = [[-0.0, 0.0, -0.0], [0.0, -0.0, 1e-300], [1e3, -1e3, -math.pi]]
+    poses = np.array([pose_to_fields((float(r[0]), float(r[1]), float(r[2]))) for r in rows])
+    assert np.array_equal(fields_of(POSE, rows).view(np.uint64), poses.view(np.uint64))
+    for columns in (2, 3):
+        planar = rows[:, :columns]
+        wrenches = np.array([wrench_to_fields((float(r[0]), float(r[1]), float(r[2]) if columns == 3 else 0.0))
+                             for r in planar])
+        got = fields_of(WRENCH, planar)
+        assert np.array_equal(got.view(np.uint64), wrenches.view(np.uint64)), columns

@@ -8,6 +8,7 @@ leaves a valid bag holding every sample written before the stop.
 from __future__ import annotations
 
 import io
+import math
 import os
 import struct
 from collections.abc import Iterable, Sequence
@@ -30,7 +31,6 @@ from rths_analysis.errors import BagError
 from rths_analysis.mcap_rows import write_rows
 from rths_analysis.mcap_walk import Segment, walk_chunk
 from rths_common import cdr
-from rths_common.planar import pose_to_fields, wrench_to_fields
 from rths_common.topics import CLOCK, DEFAULT_NAMESPACE, POSE, TOPICS, VECTOR, WRENCH, Topic
 
 Storage = Literal['mcap', 'sqlite3']
@@ -93,13 +93,25 @@ class BagWriter:
 
 
 def fields_of(msgtype: str, planar: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """The message doubles of planar rows: (x, y, φ) poses, (f_x, f_y[, m_z]) wrenches, vectors as they are."""
+    """The message doubles of planar rows: (x, y, φ) poses, (f_x, f_y[, m_z]) wrenches, vectors as they are.
+
+    Row for row `pose_to_fields` and `wrench_to_fields`, by columns: the half angle's product is numpy's (one
+    IEEE multiply, as there), its sine and cosine libm's (numpy's own could round otherwise on another CPU).
+    """
+    n = len(planar)
     if msgtype == POSE:
-        return np.array([pose_to_fields((float(r[0]), float(r[1]), float(r[2]))) for r in planar]).reshape(-1, 7)
+        fields = np.zeros((n, 7))
+        fields[:, :2] = planar[:, :2]
+        half = (0.5 * planar[:, 2]).tolist()
+        fields[:, 5] = np.fromiter(map(math.sin, half), np.float64, n)
+        fields[:, 6] = np.fromiter(map(math.cos, half), np.float64, n)
+        return fields
     if msgtype == WRENCH:
-        wrench = np.zeros((len(planar), 3))
-        wrench[:, :planar.shape[1]] = planar
-        return np.array([wrench_to_fields((float(r[0]), float(r[1]), float(r[2]))) for r in wrench]).reshape(-1, 6)
+        fields = np.zeros((n, 6))
+        fields[:, :2] = planar[:, :2]
+        if planar.shape[1] > 2:
+            fields[:, 5] = planar[:, 2]
+        return fields
     if msgtype == VECTOR:
         return planar
     raise ValueError(f'no planar form for {msgtype}')

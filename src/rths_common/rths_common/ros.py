@@ -110,7 +110,7 @@ class ServiceThread:
         self._thread.start()
 
     def _spin(self) -> None:
-        while not self._stopping:
+        while not self._stopping and self._executor.context.ok():  # as executor.spin(), which one fault ended
             try:
                 self._executor.spin_once()
             except Exception as err:  # noqa: BLE001 - a callback's fault must not end every service of the node
