@@ -97,7 +97,8 @@ def test_a_stop_is_in_the_ros_log_and_its_peers_stop_at_once_with_its_reason(tmp
         told = f'{peer}: stopped because npc_node stopped (refused): {reason}'
         assert told in stderr[peer], stderr[peer]
         assert stamp_of(stderr[peer], told) - refused_at < TIMEOUT / 3  # told, not timed out
-        assert any(r['name'] == f'rths.{peer}' and r['level'] == 40 and told in r['msg'] for r in records), records
+        heard = [f"{r['level']} {r['msg']}" for r in records if r['name'] == f'rths.{peer}']  # said on a miss
+        assert any(r['name'] == f'rths.{peer}' and r['level'] == 40 and told in r['msg'] for r in records), heard
     assert any(r['name'] == 'rths.npc_node' and r['level'] == 40 and reason in r['msg'] for r in records), records
     files = '\n'.join(path.read_text(encoding='utf-8', errors='replace') for path in (tmp_path / 'log').glob('*.log'))
     assert reason in files
