@@ -27,6 +27,7 @@ from rosbags.interfaces import Connection, Qos, QosDurability, QosHistory, QosLi
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from rths_analysis.elementwise import by_libm
 from rths_analysis.errors import BagError
 from rths_analysis.mcap_rows import write_rows
 from rths_analysis.mcap_walk import Segment, walk_chunk
@@ -96,15 +97,15 @@ def fields_of(msgtype: str, planar: npt.NDArray[np.float64]) -> npt.NDArray[np.f
     """The message doubles of planar rows: (x, y, φ) poses, (f_x, f_y[, m_z]) wrenches, vectors as they are.
 
     Row for row `pose_to_fields` and `wrench_to_fields`, by columns: the half angle's product is numpy's (one
-    IEEE multiply, as there), its sine and cosine libm's (numpy's own could round otherwise on another CPU).
+    IEEE multiply, as there), its sine and cosine libm's (`rths_analysis.elementwise`).
     """
     n = len(planar)
     if msgtype == POSE:
         fields = np.zeros((n, 7))
         fields[:, :2] = planar[:, :2]
-        half = (0.5 * planar[:, 2]).tolist()
-        fields[:, 5] = np.fromiter(map(math.sin, half), np.float64, n)
-        fields[:, 6] = np.fromiter(map(math.cos, half), np.float64, n)
+        half = 0.5 * planar[:, 2]
+        fields[:, 5] = by_libm(math.sin, half)
+        fields[:, 6] = by_libm(math.cos, half)
         return fields
     if msgtype == WRENCH:
         fields = np.zeros((n, 6))

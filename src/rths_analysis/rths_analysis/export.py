@@ -75,7 +75,7 @@ def series_of(path: Path) -> tuple[list[Series], list[str]]:
         table = np.column_stack([stamps.astype(np.float64) * 1e-9, values]) if len(stamps) else np.zeros(
             (0, len(columns)))
         if msgtype == POSE:
-            phi = planar_angles(values[:, 5], values[:, 6]) if len(stamps) else np.zeros(0)
+            phi = planar_angles(values[:, 5], values[:, 6])
             table = np.column_stack([table, phi]) if len(stamps) else np.zeros((0, len(columns) + 1))
             columns = (*columns, 'phi')
         out.append(Series(topic, stamps, columns, table))

@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rths_analysis.divergence import EarlyEnd, early_end, paired, samples_before
+from rths_analysis.elementwise import by_libm
 from rths_analysis.rundata import Array, RunData
 
 Mask = npt.NDArray[np.bool_]
@@ -90,7 +91,7 @@ def contact_heights(run: RunData) -> tuple[Array, Array]:
     if run.params is None:
         raise ValueError(f'{run.name}: the contact timeline needs exp.l (no params.yaml beside the bag)')
     half = 0.5 * run.params.exp.l
-    lift = half * np.fromiter(map(math.sin, run.beam[:, 2].tolist()), np.float64, len(run.beam))  # libm's, not SIMD
+    lift = half * by_libm(math.sin, run.beam[:, 2])
     return run.beam[:, 1] - lift, run.beam[:, 1] + lift
 
 

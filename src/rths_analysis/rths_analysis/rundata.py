@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rths_analysis.bag import read_topics
+from rths_analysis.elementwise import by_libm
 from rths_analysis.errors import BagError
 from rths_common import topics as t
 from rths_common.errors import ParameterError
@@ -34,11 +35,10 @@ OPTIONAL = (t.NPC_DAMPING, t.NPC_RATIO, t.IP_COMPENSATED)
 def planar_angles(q_z: Array, q_w: Array) -> Array:
     """φ = 2·atan2(q_z, q_w) per sample (docs/MODEL.md §1), by libm's atan2 as the nodes and the engines compute it.
 
-    Not numpy's arctan2: on a CPU with AVX-512 numpy dispatches it to SIMD code whose last bits differ
-    from libm's (15 312 of 200 000 random quaternions on an AMD EPYC with AVX-512), so a run's angles
-    read back would depend on the machine that reads them.
+    Not numpy's arctan2 (`rths_analysis.elementwise`): on an AMD EPYC with AVX-512 it differed from libm's in
+    15 312 of 200 000 random quaternions, so a run's angles read back would depend on the machine that reads them.
     """
-    return 2.0 * np.fromiter(map(math.atan2, q_z.tolist(), q_w.tolist()), np.float64, len(q_z))
+    return 2.0 * by_libm(math.atan2, q_z, q_w)
 
 
 def planar_pose(fields: Array) -> Array:
