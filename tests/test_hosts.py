@@ -257,7 +257,10 @@ def test_the_forwarder_stalls_in_delay_spikes_and_goes_down_when_told(tmp_path, 
     sent, got, counts = forwarded(['--down-ms', '200'], 600, 0.001, tmp_path, down_at=100)
     numbers = [i for i, _ in got]
     missing = sorted(set(sent) - set(numbers))
-    assert counts['down'] == len(missing) > 100  # some 200 ms of datagrams
+    assert counts['down'] == len(missing)
+    # some 200 ms of datagrams, however many the sender got out in them (fewer than one a millisecond when the
+    # machine is loaded): at least half of it, for the forwarder's own scheduling at either end of the window
+    assert sent[missing[-1]] - sent[missing[0]] > 0.1
     assert counts['after_down'] == len(numbers) - missing[0]  # every frame after the gap went on
     assert missing == list(range(missing[0], missing[-1] + 1)) and 100 <= missing[0] <= 105  # one gap, from then
 

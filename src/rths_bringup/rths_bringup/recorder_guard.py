@@ -23,13 +23,12 @@ from rths_bringup.errors import RecorderError
 from rths_common.handshake import READER_QOS, compared, disagreement, handshakes_taken
 from rths_common.handshake import TOPIC as HANDSHAKE
 from rths_common.params import Parameters
+from rths_common.ros import NODE_NAME_UNKNOWN as UNKNOWN
 from rths_common.ros import taken_subscription
 from rths_common.topics import Topic
 
 NAME = 'recorder_node'
 """The recorder's node name: its executable's."""
-UNKNOWN = '_NODE_NAME_UNKNOWN_'
-"""rmw's node name of an endpoint whose participant's node list has not arrived yet."""
 SILENT_GRACE_S = 2.0
 """How long a producer may be seen without a handshake before it is taken for a node that publishes none: a
 bench node's handshake endpoint may be discovered after its loop topics'."""

@@ -26,13 +26,15 @@ from rths_common.handshake import TOPIC as HANDSHAKE
 from rths_common.handshake import Handshake
 from rths_common.journal import JournalWriter
 from rths_common.planar import pose_from_fields, wrench_from_fields
-from rths_common.ros import PUBLISH_ERROR, RawInput, RawOutput
+from rths_common.ros import NODE_NAME_UNKNOWN, PUBLISH_ERROR, RawInput, RawOutput
 from rths_common.session import JOURNAL_DIR_ENV, NodeSession
 from rths_common.step import Block, Values, loop_of
 from rths_common.stops import TOPIC as STOP
 from rths_common.topics import POSE, STATUS_TOPICS, TOPICS, Topic
 
 SETTLE_S = 0.5
+NAMED_WITHIN_S = 2.0
+"""How long a refusal of a second publisher waits for discovery to name its node (it may know the endpoint first)."""
 """Pause between the last match and the first sample."""
 FLUSH_CHUNK = 8
 """Record-only messages published between two looks at the awaited input."""
@@ -158,15 +160,7 @@ class LockstepIO(NodeSession):
                 return f'no publisher of {self._resolved(e.raw.topic)} (the loop waits for it from {e.producer})'
 
             self._wait_until(has_writer, deadline, no_writer, self._resolved(entry.raw.topic))
-        for entry in self._inputs.values():  # each loop topic has its one producer: a second is not the loop's
-            publishers = entry.raw.publishers(self.node)
-            if len(publishers) > 1:
-                topic = self._resolved(entry.raw.topic)
-                self.foreign[topic] = {'samples': 0, 'publishers': publishers, 'refused_at_start': True}
-                self.report['foreign_publishers'] = self.foreign  # the summary records it as one seen in a run
-                raise LockstepError('refused', f'{self.name}: {len(publishers)} publishers of {topic} '
-                                    f'({", ".join(publishers)}) where only {entry.producer} should be: another '
-                                    'run or a stray node on this domain', topic=topic, publishers=publishers)
+        self._refuse_a_second_publisher()
         self.mark_ready()
         by_hand = self._journal is None
         if self.params.ros.wait_for_recorder:
@@ -181,6 +175,7 @@ class LockstepIO(NodeSession):
         if differ:
             raise LockstepError('refused', f'{self.name}: its peers do not run what it runs, refused before the '
                                 f'first sample: {"; ".join(differ)}', disagreements=differ)
+        self._refuse_a_second_publisher()  # once more: a stray discovered only after the producer (a loaded machine)
         if by_hand and self.params.ros.wait_for_recorder and self._recorder_left():
             # the reader taken for the recorder left (a recorder of another run, which refused it): this run's
             self._wait_for_readers_of_outputs(1, max(deadline, time.monotonic_ns() + self.startup_timeout_ns),
@@ -189,6 +184,22 @@ class LockstepIO(NodeSession):
         self.loop_started = time.monotonic()
         self.report['loop_started_at'] = time.time()  # seconds since the epoch: the loop's window in the summary
         self.log.info(f'started: {self.exchanges} exchanges of {self.exchange_ns * 1e-6:g} ms')
+
+    def _refuse_a_second_publisher(self) -> None:
+        """Each loop topic has its one producer: a second publisher is another run's or a stray node's."""
+        for entry in self._inputs.values():
+            publishers = entry.raw.publishers(self.node)
+            if len(publishers) > 1:
+                named_by = time.monotonic() + NAMED_WITHIN_S
+                while any(NODE_NAME_UNKNOWN in p for p in publishers) and time.monotonic() < named_by:
+                    time.sleep(0.05)
+                    publishers = entry.raw.publishers(self.node)
+                topic = self._resolved(entry.raw.topic)
+                self.foreign[topic] = {'samples': 0, 'publishers': publishers, 'refused_at_start': True}
+                self.report['foreign_publishers'] = self.foreign  # the summary records it as one seen in a run
+                raise LockstepError('refused', f'{self.name}: {len(publishers)} publishers of {topic} '
+                                    f'({", ".join(publishers)}) where only {entry.producer} should be: another '
+                                    'run or a stray node on this domain', topic=topic, publishers=publishers)
 
     def _recorder_left(self) -> bool:
         """Some output has no reader besides its consumers any more (started by hand: the recorder takes them all)."""

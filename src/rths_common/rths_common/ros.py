@@ -39,6 +39,8 @@ that does not take its samples has filled, after max_blocking_time (fastdds_prof
 PROFILE_FILE = Path(__file__).with_name('fastdds_profile.xml')
 CLOSE_TIMEOUT_S = 5.0
 """How long destroying a node may take before the watchdog ends the process (`shut_down`)."""
+NODE_NAME_UNKNOWN = '_NODE_NAME_UNKNOWN_'
+"""rmw's node name of an endpoint whose participant's node list has not arrived yet."""
 
 
 def prepare_environment() -> None:
