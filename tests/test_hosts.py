@@ -133,6 +133,12 @@ def test_the_peers_profile_is_udp_only_without_multicast_and_keeps_the_bench_set
     writer = root.find('f:data_writer', XMLNS)  # the bench's own, unchanged
     bench = ET.parse(PROFILE_FILE).getroot().find('f:data_writer', XMLNS)
     assert writer is not None and bench is not None and shape(writer) == shape(bench)
+    # one default participant, the generated one, announcing itself as often as the bench's does
+    assert len(root.findall('f:participant', XMLNS)) == 1
+    announce = 'f:builtin/f:discovery_config/f:leaseAnnouncement'
+    ours = rtps.find(announce, XMLNS)
+    theirs = ET.parse(PROFILE_FILE).getroot().find(f'f:participant/f:rtps/{announce}', XMLNS)
+    assert ours is not None and theirs is not None and shape(ours) == shape(theirs)
 
 
 def shape(element: ET.Element) -> tuple:

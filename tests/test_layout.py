@@ -43,7 +43,7 @@ NO_ROSDEP_KEY = {'mcap': 'mcap', 'lz4': 'lz4', 'zstandard': 'zstandard', 'distri
                  'foxglove': 'foxglove-sdk'}
 """Modules rosdep has no key for (import name -> distribution): requirements.lock pins them, ./run installs them."""
 ROS_SIDE = {'rths_common.ros', 'rths_common.session', 'rths_common.lockstep', 'rths_common.lockstep_io',
-            'rths_common.lockstep_wire',
+            'rths_common.lockstep_wire', 'rths_common.graph',
             'rths_common.handshake', 'rths_common.stops', 'rths_common.status', 'rths_common.operator'}
 """The modules through which a node talks to ROS: the physics never reaches them."""
 MAX_LINES = 400

@@ -44,8 +44,20 @@ def _locator(parent: ET.Element, kind: str, address: str, physical_port: int | N
 
 
 def _bench_profiles() -> list[ET.Element]:
-    """The bench's own writer settings (rths_common/fastdds_profile.xml), to carry into a generated profile."""
+    """The bench's own profiles (rths_common/fastdds_profile.xml), to carry into a generated profile."""
     return list(ET.parse(PROFILE_FILE).getroot())  # noqa: S314 - the package's own file
+
+
+def _bench_writers() -> list[ET.Element]:
+    """The bench's writer settings: its participant's become the generated participant's (`_participant`)."""
+    return [e for e in _bench_profiles() if e.tag != _q('participant')]
+
+
+def _bench_discovery() -> list[ET.Element]:
+    """The bench participant's discovery settings (its announcement period)."""
+    path = f'{_q("rtps")}/{_q("builtin")}/{_q("discovery_config")}'
+    return [found for profile in _bench_profiles() if profile.tag == _q('participant')
+            for found in profile.iterfind(path)]
 
 
 def _document(transport: ET.Element, participant: ET.Element) -> str:
@@ -53,17 +65,20 @@ def _document(transport: ET.Element, participant: ET.Element) -> str:
     root = ET.Element(_q('profiles'))
     root.append(transport)
     root.append(participant)
-    root.extend(_bench_profiles())
+    root.extend(_bench_writers())
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(root, encoding='unicode') + '\n'
 
 
-def _participant(transport_id: str) -> tuple[ET.Element, ET.Element]:
+def _participant(transport_id: str) -> tuple[ET.Element, ET.Element, ET.Element]:
+    """The generated participant, its rtps and its builtin element (with the bench's discovery settings)."""
     participant = ET.Element(_q('participant'), profile_name='rths_hosts', is_default_profile='true')
     rtps = _sub(participant, 'rtps')
+    builtin = _sub(rtps, 'builtin')
+    builtin.extend(_bench_discovery())
     _sub(_sub(rtps, 'userTransports'), 'transport_id', transport_id)
     _sub(rtps, 'useBuiltinTransports', 'false')
-    return participant, rtps
+    return participant, rtps, builtin
 
 
 def udp_peers_profile(own: str, peers: Sequence[str], peers_range: int = DEFAULT_PEERS_RANGE) -> str:
@@ -81,9 +96,7 @@ def udp_peers_profile(own: str, peers: Sequence[str], peers_range: int = DEFAULT
     _sub(udp, 'type', 'UDPv4')
     _sub(udp, 'maxInitialPeersRange', str(peers_range))
     _sub(_sub(udp, 'interfaceWhiteList'), 'address', own)
-    participant, rtps = _participant('rths_udp')
-    builtin = ET.Element(_q('builtin'))
-    rtps.insert(0, builtin)
+    participant, rtps, builtin = _participant('rths_udp')
     _sub(builtin, 'avoid_builtin_multicast', 'true')
     _locator(_sub(builtin, 'metatrafficUnicastLocatorList'), 'udpv4', own)
     initial = _sub(builtin, 'initialPeersList')
@@ -133,13 +146,11 @@ def tls_peers_profile(own: str, port: int, connect_to: Sequence[tuple[str, int]]
     options = _sub(settings, 'options')
     for flag in ('DEFAULT_WORKAROUNDS', 'SINGLE_DH_USE', 'NO_SSLV2', 'NO_SSLV3', 'NO_TLSV1', 'NO_TLSV1_1'):
         _sub(options, 'option', flag)
-    participant, rtps = _participant('rths_tls')
+    participant, _, builtin = _participant('rths_tls')
     if connect_to:
-        builtin = ET.Element(_q('builtin'))
         initial = _sub(builtin, 'initialPeersList')
         for address, peer_port in connect_to:
             _locator(initial, 'tcpv4', address, peer_port)
-        rtps.insert(0, builtin)
     return _document(descriptors, participant)
 
 

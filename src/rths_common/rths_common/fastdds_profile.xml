@@ -3,6 +3,18 @@
      FASTRTPS_DEFAULT_PROFILES_FILE unless that is set already). rmw_fastrtps applies the
      ROS QoS (reliable, keep-all, volatile) on top; these are the settings ROS QoS cannot say. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="rths_participant" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <!-- a participant that is there already tells a new one of itself only at its next periodic
+               announcement (Fast DDS' default every 3 s): a run's node then waits that long to see a
+               peer, or another run on its domain, started before it. 250 ms: seen within some 0.3 s -->
+          <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
   <data_writer profile_name="rths_writer" is_default_profile="true">
     <qos>
       <reliability>

@@ -15,26 +15,21 @@ import math
 import os
 import time
 from collections import deque
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-
-from rclpy.node import Node
 
 from rths_common import cdr, lockstep_wire
 from rths_common.errors import LockstepError
-from rths_common.handshake import TOPIC as HANDSHAKE
+from rths_common.graph import named_publishers, unused_topics
 from rths_common.handshake import Handshake
 from rths_common.journal import JournalWriter
 from rths_common.planar import pose_from_fields, wrench_from_fields
-from rths_common.ros import NODE_NAME_UNKNOWN, PUBLISH_ERROR, RawInput, RawOutput
+from rths_common.ros import PUBLISH_ERROR, RawInput, RawOutput
 from rths_common.session import JOURNAL_DIR_ENV, NodeSession
 from rths_common.step import Block, Values, loop_of
-from rths_common.stops import TOPIC as STOP
-from rths_common.topics import POSE, STATUS_TOPICS, TOPICS, Topic
+from rths_common.topics import POSE, Topic
 
 SETTLE_S = 0.5
-NAMED_WITHIN_S = 2.0
-"""How long a refusal of a second publisher waits for discovery to name its node (it may know the endpoint first)."""
 """Pause between the last match and the first sample."""
 FLUSH_CHUNK = 8
 """Record-only messages published between two looks at the awaited input."""
@@ -61,24 +56,6 @@ def startup_exchanges(blocks: Sequence[Block]) -> int:
 def producers(blocks: Sequence[Block]) -> dict[str, str]:
     """The node that gives each topic of a contract."""
     return {topic.name: block.node for block in blocks for topic in block.gives}
-
-
-def unused_topics(node: Node, loop: Mapping[str, str]) -> dict[str, list[str]]:
-    """Topics with a publisher in the node's namespace that no contract names, each with its publishers.
-
-    A driver swapped in that publishes ``ip/actual_v2`` for ``ip/actual``: named beside the topic the loop waits for.
-    A managed node's own transition_event (rclpy.lifecycle) is not one.
-    """
-    namespace = node.get_namespace().rstrip('/')
-    known = {t.resolve(namespace or '/') for t in TOPICS} | {node.resolve_topic_name(n) for n in loop}
-    known |= {f'{namespace}/{n}' for n in (HANDSHAKE, STOP, 'rosout', 'parameter_events', *STATUS_TOPICS)}
-    found = {}
-    for name, _types in node.get_topic_names_and_types():
-        if name.startswith(f'{namespace}/') and name not in known and not name.endswith('/transition_event'):
-            publishers = node.get_publishers_info_by_topic(name)
-            if publishers:
-                found[name] = [f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in publishers]
-    return found
 
 
 class _Input:
@@ -188,12 +165,8 @@ class LockstepIO(NodeSession):
     def _refuse_a_second_publisher(self) -> None:
         """Each loop topic has its one producer: a second publisher is another run's or a stray node's."""
         for entry in self._inputs.values():
-            publishers = entry.raw.publishers(self.node)
-            if len(publishers) > 1:
-                named_by = time.monotonic() + NAMED_WITHIN_S
-                while any(NODE_NAME_UNKNOWN in p for p in publishers) and time.monotonic() < named_by:
-                    time.sleep(0.05)
-                    publishers = entry.raw.publishers(self.node)
+            if len(entry.raw.publishers(self.node)) > 1:
+                publishers = named_publishers(self.node, entry.raw)
                 topic = self._resolved(entry.raw.topic)
                 self.foreign[topic] = {'samples': 0, 'publishers': publishers, 'refused_at_start': True}
                 self.report['foreign_publishers'] = self.foreign  # the summary records it as one seen in a run
