@@ -24,7 +24,7 @@ from rths_common.handshake import READER_QOS, compared, disagreement, handshakes
 from rths_common.handshake import TOPIC as HANDSHAKE
 from rths_common.params import Parameters
 from rths_common.ros import NODE_NAME_UNKNOWN as UNKNOWN
-from rths_common.ros import taken_subscription
+from rths_common.ros import qualified_name, taken_subscription
 from rths_common.topics import Topic
 
 NAME = 'recorder_node'
@@ -100,7 +100,7 @@ class RunGuard:
             infos = self.node.get_publishers_info_by_topic(topic)
             others = [info for info in infos if tuple(info.endpoint_gid) not in ours]
             if ours and others and len(others) == len(infos):
-                named = sorted({f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in others
+                named = sorted({qualified_name(i) for i in others
                                 if i.node_name != UNKNOWN})  # discovery may know the endpoint before its node
                 who = ', '.join(named) or 'a new one (its node not yet known)'
                 return (f'the publisher of {topic} it saw has gone and {who} publishes it now: another run, '

@@ -8,7 +8,7 @@ from collections.abc import Mapping
 from rclpy.node import Node
 
 from rths_common.handshake import TOPIC as HANDSHAKE
-from rths_common.ros import NODE_NAME_UNKNOWN, RawInput
+from rths_common.ros import NODE_NAME_UNKNOWN, RawInput, qualified_name
 from rths_common.stops import TOPIC as STOP
 from rths_common.topics import STATUS_TOPICS, TOPICS
 
@@ -45,5 +45,5 @@ def unused_topics(node: Node, loop: Mapping[str, str]) -> dict[str, list[str]]:
         if name.startswith(f'{namespace}/') and name not in known and not name.endswith('/transition_event'):
             publishers = node.get_publishers_info_by_topic(name)
             if publishers:
-                found[name] = [f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in publishers]
+                found[name] = [qualified_name(i) for i in publishers]
     return found

@@ -20,7 +20,7 @@ from rths_common import cdr
 from rths_common.errors import LockstepError
 from rths_common.journal import RECORD
 from rths_common.planar import pose_to_fields, wrench_to_fields
-from rths_common.ros import PUBLISH_ERROR
+from rths_common.ros import PUBLISH_ERROR, qualified_name
 from rths_common.step import Values, as_wrench
 from rths_common.topics import CLOCK, POSE, WRENCH, Topic
 
@@ -114,8 +114,7 @@ def blocked(io: LockstepIO, topic: str, stamp: int, err: Exception) -> LockstepE
     """
     name = io.node.resolve_topic_name(topic)
     ours = {*io.consumers_of.get(topic, ()), 'recorder_node'}
-    readers = [f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in io.node.get_subscriptions_info_by_topic(
-        name)]
+    readers = [qualified_name(i) for i in io.node.get_subscriptions_info_by_topic(name)]
     others = [r for r in readers if r.rsplit('/', 1)[-1] not in ours]
     who = (f'a reader that is not of the loop: {", ".join(others)} (e.g. a viewer with keep-all reliable QoS '
            'that does not keep up; a viewer subscribes best-effort or keep-last)' if others else

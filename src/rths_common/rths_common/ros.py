@@ -26,6 +26,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 from rths_common import cdr
 from rths_common.topics import POSE, VECTOR, WRENCH, Topic
@@ -41,6 +42,11 @@ CLOSE_TIMEOUT_S = 5.0
 """How long destroying a node may take before the watchdog ends the process (`shut_down`)."""
 NODE_NAME_UNKNOWN = '_NODE_NAME_UNKNOWN_'
 """rmw's node name of an endpoint whose participant's node list has not arrived yet."""
+
+
+def qualified_name(endpoint: TopicEndpointInfo) -> str:
+    """The fully qualified name of an endpoint's node, as discovery knows it (`NODE_NAME_UNKNOWN` until it does)."""
+    return f'{endpoint.node_namespace.rstrip("/")}/{endpoint.node_name}'
 
 
 def prepare_environment() -> None:
@@ -181,8 +187,7 @@ class RawInput:
 
     def publishers(self, node: Node) -> list[str]:
         """The nodes that publish this topic, as discovery knows them (fully qualified names)."""
-        endpoints = node.get_publishers_info_by_topic(self.subscription.topic_name)
-        return [f'{info.node_namespace.rstrip("/")}/{info.node_name}' for info in endpoints]
+        return [qualified_name(info) for info in node.get_publishers_info_by_topic(self.subscription.topic_name)]
 
     def take(self) -> tuple[int, tuple[float, ...], int] | None:
         """The stamp (ns), doubles and publication sequence number of the next message, or None.
